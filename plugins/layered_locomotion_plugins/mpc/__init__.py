@@ -1,0 +1,1 @@
+"""Centroidal MPC plugins."""

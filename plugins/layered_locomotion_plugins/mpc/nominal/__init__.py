@@ -1,0 +1,1 @@
+"""The nominal centroidal MPC (Romualdi et al., ICRA 2022)."""

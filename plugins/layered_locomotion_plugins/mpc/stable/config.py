@@ -1,0 +1,47 @@
+"""Config of the adaptive stable centroidal MPC (light: imports no CasADi)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, NonNegativeFloat, PositiveFloat
+
+from layered_locomotion.centroidal.mpc_config import CentroidalMpcConfig
+from layered_locomotion.config.layer import BuildContext
+from layered_locomotion.config.robot import Vector3
+
+
+class StableMpcConfig(CentroidalMpcConfig):
+    """The paper's reformulation of the centroidal MPC.
+
+    Attributes:
+        k1, k2: diagonal gains of the coordinates change and feedback [1/s].
+        stability_knots: ``first`` enforces the stability constraints at the
+            first predicted step only; ``horizon`` at every knot.
+        angular_momentum_constraint: ``contraction`` (‖η(k+1)‖ <= ‖η(k)‖),
+            ``norm_bound`` (‖η(k+1)‖ <= ᾱ), or ``none``.
+        angular_momentum_bound: ᾱ, bound on ‖h_ang‖ / m [m^2/s].
+        soft_constraints: stability constraints with non-negative slacks
+            penalised linearly by ``slack_weight`` (else hard).
+        slack_weight: weight of the slacks.
+        adaptation_gain: γ in θ̂̇ = γ z2 (the paper: 1).
+        feedback_weight: weight on ‖ν‖², the deviation of the applied
+            aggregate force from the adaptive feedback u_n, at the knots where
+            the stability constraints apply (0: not penalised).
+    """
+
+    kind: Literal["stable"] = "stable"
+    k1: Vector3 = (0.1, 0.1, 0.1)
+    k2: Vector3 = (0.5, 0.5, 0.5)
+    stability_knots: Literal["first", "horizon"] = "first"
+    angular_momentum_constraint: Literal["contraction", "norm_bound", "none"] = "norm_bound"
+    angular_momentum_bound: PositiveFloat = 0.3
+    soft_constraints: bool = True
+    slack_weight: PositiveFloat = 1e3
+    adaptation_gain: NonNegativeFloat = 1.0
+    feedback_weight: float = Field(0.0, ge=0)
+
+    def build(self, context: BuildContext):
+        from layered_locomotion_plugins.mpc.stable.controller import StableMpc
+
+        return StableMpc(self, context)

@@ -1,0 +1,2 @@
+"""Centroidal dynamics (one definition for NumPy and CasADi), friction cones,
+and the shared centroidal optimal-control problem used by the MPC plugins."""

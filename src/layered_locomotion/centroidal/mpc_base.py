@@ -1,0 +1,194 @@
+"""Shared implementation of the CasADi centroidal MPCs.
+
+:class:`OcpMpc` builds the nominal :class:`CentroidalOcp` once, lets a
+subclass extend it (:meth:`OcpMpc.extend`), compiles it, and at each call
+fills the parameters from the measured state and the plan, warm-starts from
+the previous solution shifted by one knot, and converts the result to SI.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from layered_locomotion.centroidal.mpc_config import CentroidalMpcConfig
+from layered_locomotion.centroidal.nlp import CompiledNlp, NlpBuilder, NlpResult
+from layered_locomotion.centroidal.ocp import GRAVITY_NORM, CentroidalOcp, OcpContact, OcpWeights
+from layered_locomotion.config.layer import BuildContext
+from layered_locomotion.config.robot import robot_corners
+from layered_locomotion.interfaces.mpc import CentroidalMpc
+from layered_locomotion.messages import MpcSolution, PlannerOutput, RobotState
+
+
+def robot_contacts(robot: Any) -> list[OcpContact]:
+    """Contacts and corners of a robot description."""
+    return [OcpContact(name, np.asarray(value, float)) for name, value in robot_corners(robot).items()]
+
+
+class OcpMpc(CentroidalMpc):
+    """Centroidal MPC on the shared OCP. Subclasses add terms in :meth:`extend`
+    and parameter values in :meth:`extra_parameters`."""
+
+    problem_name = "centroidal_mpc"
+
+    def __init__(self, config: CentroidalMpcConfig, context: BuildContext) -> None:
+        super().__init__()
+        self.config = config
+        self.mass = float(context.robot.mass)
+        self.mpc_period_s = context.layer_dt
+        self.horizon = config.horizon_knots
+        self.knot_dt = config.knot_dt
+        friction = config.friction if config.friction is not None else context.robot.friction
+        self.contacts = robot_contacts(context.robot)
+        builder = NlpBuilder()
+        weights = config.weights
+        self.ocp = CentroidalOcp(
+            builder,
+            contacts=self.contacts,
+            horizon=self.horizon,
+            knot_dt=self.knot_dt,
+            friction=friction,
+            box_lower=np.array(config.contact_box_lower),
+            box_upper=np.array(config.contact_box_upper),
+            weights=OcpWeights(
+                com=tuple(weights.com),
+                angular_momentum=weights.angular_momentum,
+                contact_position=weights.contact_position,
+                force_symmetry=weights.force_symmetry,
+                force_rate=tuple(weights.force_rate),
+                force=weights.force,
+            ),
+        )
+        self.extend(self.ocp, builder)
+        self.nlp: CompiledNlp = builder.build(
+            solver=config.solver, options=config.nlpsol_options(), name=self.problem_name
+        )
+        self._last_result: NlpResult | None = None
+        self._last_result_time = 0.0
+
+    # ------------------------------------------------------------------ hooks
+
+    def extend(self, ocp: CentroidalOcp, builder: NlpBuilder) -> None:
+        """Add variables, parameters, constraints or cost terms (default: none)."""
+
+    def extra_parameters(
+        self, state: RobotState, reference: Any, *, time: float
+    ) -> dict[str, np.ndarray]:
+        """Values of the parameters added in :meth:`extend`."""
+        return {}
+
+    def diagnostics(self, result: NlpResult, parameters: dict[str, np.ndarray]) -> dict[str, Any]:
+        """Variant-specific values reported in ``MpcSolution.diagnostics``."""
+        return {}
+
+    # ------------------------------------------------------------------ solve
+
+    def reset(self, *, initial_state: RobotState) -> None:
+        super().reset(initial_state=initial_state)
+        self._last_result = None
+
+    def knot_times(self, time: float) -> np.ndarray:
+        return time + self.knot_dt * np.arange(self.horizon + 1)
+
+    def parameters(self, state: RobotState, plan: PlannerOutput, *, time: float):
+        """Parameter values of the nominal problem, and the sampled reference."""
+        mass = self.mass
+        times = self.knot_times(time)
+        reference = plan.com_trajectory.sample(times)
+        contact_plan = plan.contact_plan
+        values: dict[str, np.ndarray] = {
+            "com0": state.centroidal.com_position,
+            "vel0": state.centroidal.linear_momentum / mass,
+            "angmom0": state.centroidal.angular_momentum / mass,
+            "com_ref": reference.com_position.T,
+            "angmom_ref": reference.angular_momentum.T / mass,
+        }
+        active = {
+            c.name: np.array([contact_plan.is_active(c.name, t) for t in times], dtype=float)
+            for c in self.contacts
+        }
+        n_active = sum(active.values())[: self.horizon]
+        for contact in self.contacts:
+            name = contact.name
+            phases = [contact_plan.current_or_next_phase(name, t) for t in times]
+            values[f"position0/{name}"] = state.contact_positions[name]
+            values[f"nominal/{name}"] = np.array([p.position for p in phases]).T
+            values[f"rotation/{name}"] = np.array([p.rotation.ravel(order="F") for p in phases]).T
+            values[f"active/{name}"] = active[name][None, :]
+            share = np.divide(active[name][: self.horizon], n_active, out=np.zeros(self.horizon), where=n_active > 0)
+            values[f"weight_share/{name}"] = share[None, :]
+        return values, reference
+
+    def initial_guess(self, parameters: dict[str, np.ndarray], *, time: float) -> np.ndarray:
+        """Previous solution shifted by the knots elapsed, else the reference."""
+        if self.config.warm_start and self._last_result is not None:
+            elapsed = Fraction(str(time)) - Fraction(str(self._last_result_time))
+            shift = int(elapsed / Fraction(str(self.knot_dt)))
+            shifted = {}
+            for name, value in self._last_result.values.items():
+                columns = value.shape[1]
+                index = np.minimum(np.arange(columns) + shift, columns - 1)
+                shifted[name] = value[:, index]
+            guess = shifted
+        else:
+            guess = {
+                "com": parameters["com_ref"],
+                "vel": np.zeros((3, self.horizon + 1)),
+                "angmom": np.zeros((3, self.horizon + 1)),
+            }
+            for contact in self.contacts:
+                name = contact.name
+                guess[f"position/{name}"] = parameters[f"nominal/{name}"]
+                share = parameters[f"weight_share/{name}"][0]
+                for j in range(len(contact.corners)):
+                    force = np.zeros((3, self.horizon))
+                    force[2] = GRAVITY_NORM * share / len(contact.corners)
+                    guess[f"force/{name}/{j}"] = force
+        # Anchor the states we know exactly.
+        guess["com"] = np.array(guess["com"], copy=True)
+        guess["com"][:, 0] = parameters["com0"]
+        return self.nlp.pack_variables(guess)
+
+    def solve(self, state: RobotState, plan: PlannerOutput, *, tick: int, time: float) -> MpcSolution:
+        parameters, reference = self.parameters(state, plan, time=time)
+        parameters.update(self.extra_parameters(state, reference, time=time))
+        initial = self.initial_guess(parameters, time=time)
+        result = self.nlp.solve(parameters, initial_x=initial)
+        self._last_result = result
+        self._last_result_time = time
+        return self._to_solution(result, parameters, tick=tick)
+
+    def _to_solution(self, result: NlpResult, parameters: dict[str, np.ndarray], *, tick: int) -> MpcSolution:
+        mass = self.mass
+        values = result.values
+        corner_forces, positions, footholds = {}, {}, {}
+        for contact in self.contacts:
+            name = contact.name
+            active = parameters[f"active/{name}"][0]
+            stacked = np.stack([values[f"force/{name}/{j}"].T for j in range(len(contact.corners))], axis=1)
+            corner_forces[name] = mass * stacked * active[: self.horizon, None, None]
+            positions[name] = values[f"position/{name}"].T.copy()
+            footholds[name] = positions[name][_foothold_knot(active)]
+        return MpcSolution(
+            tick=tick,
+            knot_dt=self.knot_dt,
+            corner_forces=corner_forces,
+            contact_positions=positions,
+            footholds=footholds,
+            com_position=values["com"].T.copy(),
+            com_velocity=values["vel"].T.copy(),
+            angular_momentum=mass * values["angmom"].T,
+            stats=result.stats,
+            diagnostics=self.diagnostics(result, parameters),
+        )
+
+
+def _foothold_knot(active: np.ndarray) -> int:
+    """Knot whose contact location is the contact's current or next placement:
+    0 if on the ground now, else the first touchdown knot, else the last knot."""
+    if active[0] > 0.5:
+        return 0
+    touchdowns = np.flatnonzero(active > 0.5)
+    return int(touchdowns[0]) if touchdowns.size else len(active) - 1

@@ -1,0 +1,202 @@
+"""A small builder of parametric NLPs on CasADi, compiled once into an
+``nlpsol`` and solved many times with new parameters and warm starts."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import casadi
+import numpy as np
+
+from layered_locomotion.exceptions import ConfigError, SolverError
+from layered_locomotion.messages import SolverStats
+
+
+@dataclass
+class _Block:
+    name: str
+    symbol: casadi.SX
+    offset: int
+    shape: tuple[int, int]
+
+
+class NlpBuilder:
+    """Collects named decision variables, parameters, constraints and a cost.
+
+    Variables and parameters are CasADi ``SX`` matrices; constraints are
+    ``lower <= expression <= upper`` with NumPy bounds.
+    """
+
+    def __init__(self) -> None:
+        self._variables: list[_Block] = []
+        self._parameters: list[_Block] = []
+        self._constraints: list[tuple[casadi.SX, np.ndarray, np.ndarray]] = []
+        self._cost: casadi.SX = casadi.SX(0)
+        self._n_x = 0
+        self._n_p = 0
+
+    def variable(self, name: str, rows: int, cols: int = 1) -> casadi.SX:
+        symbol = casadi.SX.sym(name, rows, cols)
+        self._variables.append(_Block(name, symbol, self._n_x, (rows, cols)))
+        self._n_x += rows * cols
+        return symbol
+
+    def parameter(self, name: str, rows: int, cols: int = 1) -> casadi.SX:
+        symbol = casadi.SX.sym(name, rows, cols)
+        self._parameters.append(_Block(name, symbol, self._n_p, (rows, cols)))
+        self._n_p += rows * cols
+        return symbol
+
+    def constrain(self, expression: casadi.SX, lower: Any = -np.inf, upper: Any = np.inf) -> None:
+        """Add ``lower <= expression <= upper`` (element-wise; bounds broadcast)."""
+        expression = casadi.vec(expression)
+        size = expression.shape[0]
+        lower = np.broadcast_to(np.asarray(lower, dtype=float).ravel(order="F"), (size,))
+        upper = np.broadcast_to(np.asarray(upper, dtype=float).ravel(order="F"), (size,))
+        self._constraints.append((expression, lower.copy(), upper.copy()))
+
+    def equal(self, left: casadi.SX, right: Any) -> None:
+        """Add ``left == right``."""
+        self.constrain(left - right, 0.0, 0.0)
+
+    def add_cost(self, term: casadi.SX) -> None:
+        self._cost = self._cost + term
+
+    def build(self, *, solver: str, options: Mapping[str, Any], name: str) -> "CompiledNlp":
+        x = casadi.vertcat(*[casadi.vec(b.symbol) for b in self._variables])
+        p = casadi.vertcat(*[casadi.vec(b.symbol) for b in self._parameters])
+        g = casadi.vertcat(*[c[0] for c in self._constraints])
+        lbg = np.concatenate([c[1] for c in self._constraints])
+        ubg = np.concatenate([c[2] for c in self._constraints])
+        problem = {"x": x, "p": p, "f": self._cost, "g": g}
+        try:
+            function = casadi.nlpsol(name, solver, problem, dict(options))
+        except RuntimeError as error:
+            raise ConfigError(f"cannot create solver {solver!r} with options {dict(options)}: {error}") from None
+        return CompiledNlp(
+            name=name,
+            function=function,
+            variables={b.name: b for b in self._variables},
+            parameters={b.name: b for b in self._parameters},
+            n_x=self._n_x,
+            n_p=self._n_p,
+            lbg=lbg,
+            ubg=ubg,
+        )
+
+
+@dataclass
+class NlpResult:
+    """Solution of one solve: variable name -> value, the stats, and the raw
+    primal/dual vectors for warm starting."""
+
+    values: dict[str, np.ndarray]
+    stats: SolverStats
+    x: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+
+
+class CompiledNlp:
+    """A compiled parametric NLP."""
+
+    def __init__(
+        self,
+        *,
+        name: str,
+        function: casadi.Function,
+        variables: dict[str, _Block],
+        parameters: dict[str, _Block],
+        n_x: int,
+        n_p: int,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+    ) -> None:
+        self.name = name
+        self.function = function
+        self.variables = variables
+        self.parameters = parameters
+        self.n_x = n_x
+        self.n_p = n_p
+        self.lbg = lbg
+        self.ubg = ubg
+
+    @property
+    def n_g(self) -> int:
+        return len(self.lbg)
+
+    def pack_parameters(self, values: Mapping[str, Any]) -> np.ndarray:
+        missing = set(self.parameters) - set(values)
+        if missing:
+            raise KeyError(f"missing parameter values: {sorted(missing)}")
+        out = np.empty(self.n_p)
+        for name, block in self.parameters.items():
+            array = np.asarray(values[name], dtype=float)
+            if array.size != block.shape[0] * block.shape[1]:
+                raise ValueError(f"parameter {name}: expected shape {block.shape}, got {array.shape}")
+            out[block.offset : block.offset + array.size] = np.reshape(array, block.shape).ravel(order="F")
+        return out
+
+    def pack_variables(self, values: Mapping[str, Any], *, default: float = 0.0) -> np.ndarray:
+        out = np.full(self.n_x, default)
+        for name, value in values.items():
+            block = self.variables[name]
+            size = block.shape[0] * block.shape[1]
+            out[block.offset : block.offset + size] = np.reshape(
+                np.asarray(value, dtype=float), block.shape
+            ).ravel(order="F")
+        return out
+
+    def unpack_variables(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        out = {}
+        for name, block in self.variables.items():
+            size = block.shape[0] * block.shape[1]
+            out[name] = np.reshape(x[block.offset : block.offset + size], block.shape, order="F")
+        return out
+
+    def solve(
+        self,
+        parameters: Mapping[str, Any],
+        *,
+        initial_x: np.ndarray,
+        lam_g: np.ndarray | None = None,
+        lam_x: np.ndarray | None = None,
+    ) -> NlpResult:
+        """Solve; raise :class:`SolverError` if the solver does not report success."""
+        arguments: dict[str, Any] = {
+            "x0": initial_x,
+            "p": self.pack_parameters(parameters),
+            "lbg": self.lbg,
+            "ubg": self.ubg,
+        }
+        if lam_g is not None:
+            arguments["lam_g0"] = lam_g
+        if lam_x is not None:
+            arguments["lam_x0"] = lam_x
+        began = time.perf_counter()
+        try:
+            raw = self.function(**arguments)
+        except RuntimeError as error:  # CasADi raises on internal errors
+            raise SolverError(str(error).splitlines()[0], problem=self.name, status="exception") from None
+        elapsed = time.perf_counter() - began
+        stats = self.function.stats()
+        status = str(stats.get("return_status", stats.get("success", "unknown")))
+        x = np.asarray(raw["x"]).ravel()
+        solver_stats = SolverStats(
+            success=bool(stats.get("success", False)) and bool(np.all(np.isfinite(x))),
+            status=status,
+            iterations=int(stats.get("iter_count", -1)),
+            solve_time_s=elapsed,
+            cost=float(raw["f"]),
+        )
+        if not solver_stats.success:
+            raise SolverError("solver did not converge", problem=self.name, status=status)
+        return NlpResult(
+            values=self.unpack_variables(x),
+            stats=solver_stats,
+            x=x,
+            lam_g=np.asarray(raw["lam_g"]).ravel(),
+            lam_x=np.asarray(raw["lam_x"]).ravel(),
+        )

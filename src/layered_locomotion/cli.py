@@ -1,0 +1,133 @@
+"""Command line: ``layered-locomotion {run,validate,plugins,experiment}``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from pathlib import Path
+
+from layered_locomotion.exceptions import LayeredLocomotionError
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from layered_locomotion.config import load_config
+
+    config = load_config(args.config, overrides=args.set)
+    print(f"{args.config}: valid ({config.name}: planner={config.planner.kind}, mpc={config.mpc.kind}, "
+          f"wbc={config.wbc.kind}, sim={config.sim.kind})")
+    return 0
+
+
+def _cmd_plugins(args: argparse.Namespace) -> int:
+    from layered_locomotion.registry import LAYERS, installed_kinds
+
+    listing = {layer: installed_kinds(layer) for layer in LAYERS}
+    if args.json:
+        print(json.dumps(listing))
+    else:
+        for layer, kinds in listing.items():
+            print(f"{layer:8s} {', '.join(kinds) or '(none)'}")
+    return 0
+
+
+def _progress_bar(done: int, total: int) -> None:
+    width = 30
+    filled = int(width * done / total)
+    print(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * done / total:5.1f} %", end="", file=sys.stderr, flush=True)
+    if done == total:
+        print(file=sys.stderr)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from layered_locomotion.config import dump_config, load_config
+    from layered_locomotion.output import write_run
+    from layered_locomotion.scheduler import build_stack
+
+    config = load_config(args.config, overrides=args.set)
+    out_dir = Path(args.out) if args.out else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "config.yaml").write_text(dump_config(config))
+    stack = build_stack(config)
+    result = stack.run(progress=None if args.quiet else _progress_bar)
+    summary = result.summary()
+    summary["config"] = args.config
+    if out_dir is not None:
+        write_run(out_dir, result, summary, plots=not args.no_plots, mass=config.robot.mass)
+    print(json.dumps(summary, indent=2))
+    return 0 if result.success else 1
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    out_dir = Path(args.out)
+    overrides = {"nominal": tuple(args.set_nominal), "stable": tuple(args.set_stable)}
+    if args.name == "fig1":
+        from layered_locomotion.experiments.fig1 import CASES, run_fig1
+
+        cases = tuple(args.cases.split(",")) if args.cases else tuple(CASES)
+        unknown = set(cases) - set(CASES)
+        if unknown:
+            raise LayeredLocomotionError(f"unknown fig1 cases {sorted(unknown)}; cases are {sorted(CASES)}")
+        run_fig1(out_dir, cases=cases, variants=tuple(args.variants.split(",")), overrides=overrides, workers=args.workers)
+    else:
+        from layered_locomotion.experiments.adaptation import run_adaptation
+
+        run_adaptation(out_dir, variants=tuple(args.variants.split(",")), overrides=overrides, workers=args.workers)
+    print(f"results written to {out_dir}/", file=sys.stderr)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="layered-locomotion", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    run = commands.add_parser("run", help="run a stack config")
+    run.add_argument("config", help="stack YAML file")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key (YAML value)")
+    run.add_argument("--out", help="directory for summary.json, the time series and plots")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.set_defaults(handler=_cmd_run)
+
+    validate = commands.add_parser("validate", help="check a stack config without running it")
+    validate.add_argument("config")
+    validate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    validate.set_defaults(handler=_cmd_validate)
+
+    plugins = commands.add_parser("plugins", help="list the installed plugin kinds per layer")
+    plugins.add_argument("--json", action="store_true")
+    plugins.set_defaults(handler=_cmd_plugins)
+
+    experiment = commands.add_parser("experiment", help="run one of the paper's experiments")
+    experiment.add_argument("name", choices=["fig1", "adaptation"])
+    experiment.add_argument("--out", required=True, help="output directory")
+    experiment.add_argument("--variants", default="nominal,stable")
+    experiment.add_argument("--cases", default=None, help="fig1 cases, e.g. a,b,c")
+    experiment.add_argument("--workers", type=int, default=2, help="worker processes")
+    experiment.add_argument("--set-nominal", action="append", default=[], metavar="KEY=VALUE",
+                            help="override a key of the nominal variant's stack, e.g. mpc.weights.force=5")
+    experiment.add_argument("--set-stable", action="append", default=[], metavar="KEY=VALUE",
+                            help="override a key of the stable variant's stack, e.g. mpc.k2=[1,1,1]")
+    experiment.set_defaults(handler=_cmd_experiment)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except LayeredLocomotionError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception:  # unexpected: keep the traceback, but exit cleanly
+        traceback.print_exc()
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,59 @@
+"""Base class of every layer plugin's config, and what a build receives."""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+if TYPE_CHECKING:
+    from layered_locomotion.config.robot import RobotConfig
+    from layered_locomotion.config.scenario import ScenarioConfig
+
+
+class StrictModel(BaseModel):
+    """Pydantic model that rejects unknown keys and is immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class LayerConfig(StrictModel):
+    """Light config of one layer implementation.
+
+    Subclasses declare ``kind: Literal["name"] = "name"`` and their options, and
+    implement :meth:`build`, importing the heavy implementation inside it so that
+    reading a config never imports CasADi, MuJoCo or Pinocchio.
+    """
+
+    kind: str
+
+    @abstractmethod
+    def build(self, context: "BuildContext") -> Any:
+        """Construct the layer implementation."""
+
+
+@dataclass(frozen=True)
+class BuildContext:
+    """Everything a layer may need at construction.
+
+    Attributes:
+        robot: the robot description of the stack.
+        scenario: disturbances and terrain of the run.
+        base_dt: scheduler base period [s].
+        period_ticks: this layer's period in base ticks.
+        rng: the stack's seeded generator (the only source of randomness).
+    """
+
+    robot: "RobotConfig"
+    scenario: "ScenarioConfig"
+    base_dt: float
+    period_ticks: int
+    rng: np.random.Generator
+
+    @property
+    def layer_dt(self) -> float:
+        """This layer's period [s]."""
+        return self.base_dt * self.period_ticks

@@ -1,0 +1,82 @@
+"""Robot descriptions usable by a stack."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from pydantic import Field, PositiveFloat, field_validator
+
+from layered_locomotion.config.layer import StrictModel
+
+Vector3 = tuple[float, float, float]
+
+
+def rectangle_corners(length: float, width: float) -> list[Vector3]:
+    """Corners of a rectangular sole centred on the contact frame [m]."""
+    half_l, half_w = length / 2.0, width / 2.0
+    return [(half_l, half_w, 0.0), (half_l, -half_w, 0.0), (-half_l, -half_w, 0.0), (-half_l, half_w, 0.0)]
+
+
+class ContactSpec(StrictModel):
+    """A contact of the reduced model.
+
+    Attributes:
+        name: contact name (matches the footstep plan).
+        corners: corner positions in the contact frame [m]; one ``[0, 0, 0]`` for a point foot.
+    """
+
+    name: str
+    corners: list[Vector3] = Field(default_factory=lambda: rectangle_corners(0.2, 0.1), min_length=1)
+
+    def corner_array(self) -> np.ndarray:
+        return np.array(self.corners, dtype=float)
+
+
+class FloatingMassRobot(StrictModel):
+    """A floating mass with massless feet: the reduced (centroidal) model.
+
+    Attributes:
+        mass: total mass [kg].
+        friction: Coulomb friction coefficient of every contact.
+        contacts: the feet and their corners.
+    """
+
+    kind: Literal["floating_mass"] = "floating_mass"
+    name: str = "floating_mass"
+    mass: PositiveFloat = 56.7
+    friction: PositiveFloat = 0.33
+    contacts: list[ContactSpec] = Field(
+        default_factory=lambda: [ContactSpec(name="left_foot"), ContactSpec(name="right_foot")],
+        min_length=1,
+    )
+
+    @field_validator("contacts")
+    @classmethod
+    def _unique_names(cls, contacts: list[ContactSpec]) -> list[ContactSpec]:
+        names = [c.name for c in contacts]
+        if len(set(names)) != len(names):
+            raise ValueError(f"contact names must be unique, got {names}")
+        return contacts
+
+    @property
+    def contact_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.contacts)
+
+    def corners(self) -> dict[str, np.ndarray]:
+        """Contact name -> corner positions in the contact frame [m], (n, 3)."""
+        return {c.name: c.corner_array() for c in self.contacts}
+
+
+def robot_corners(robot: object) -> dict[str, np.ndarray]:
+    """Contact name -> corners in the contact frame [m] of any robot description
+    that implements ``corners()``."""
+    from layered_locomotion.exceptions import ConfigError
+
+    corners = getattr(robot, "corners", None)
+    if not callable(corners):
+        raise ConfigError(f"robot {type(robot).__name__} does not describe contact corners", path="robot")
+    return corners()
+
+
+RobotConfig = Annotated[Union[FloatingMassRobot], Field(discriminator="kind")]

@@ -1,0 +1,332 @@
+"""Messages exchanged between layers.
+
+All messages are frozen dataclasses holding NumPy arrays in SI units, expressed
+in the inertial (world) frame unless a docstring says otherwise. Each message
+that a layer produces carries the scheduler ``tick`` it was produced at, so a
+consumer can tell how old it is.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from layered_locomotion.exceptions import InfeasibleRequestError
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+"""Gravity acceleration in the world frame [m/s^2]."""
+
+
+def _frozen_array(value: object, *, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    array = np.array(value, dtype=float)
+    if shape is not None and array.shape != shape:
+        raise ValueError(f"expected shape {shape}, got {array.shape}")
+    array.setflags(write=False)
+    return array
+
+
+# --------------------------------------------------------------------------- contacts
+
+
+@dataclass(frozen=True)
+class ContactPhase:
+    """One planned placement of a contact (a foot) on the ground.
+
+    Attributes:
+        start_time: time the contact is made [s].
+        end_time: time the contact is broken [s] (``inf`` for the last phase).
+        position: contact frame origin in the world [m], shape (3,).
+        rotation: contact frame orientation in the world, shape (3, 3).
+    """
+
+    start_time: float
+    end_time: float
+    position: np.ndarray
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _frozen_array(self.position, shape=(3,)))
+        object.__setattr__(self, "rotation", _frozen_array(self.rotation, shape=(3, 3)))
+        if not self.end_time > self.start_time:
+            raise InfeasibleRequestError(
+                f"contact phase ends ({self.end_time} s) before it starts ({self.start_time} s)"
+            )
+
+    def is_active(self, time: float) -> bool:
+        """Whether the contact is on the ground at ``time`` [s] (closed-open interval)."""
+        return self.start_time <= time < self.end_time
+
+
+@dataclass(frozen=True)
+class ContactPlan:
+    """The contact sequence: for each named contact, its phases in time order.
+
+    Attributes:
+        phases: contact name -> ordered, non-overlapping :class:`ContactPhase` tuple.
+        corners: contact name -> corner positions in the contact frame [m], shape (n, 3).
+    """
+
+    phases: Mapping[str, tuple[ContactPhase, ...]]
+    corners: Mapping[str, np.ndarray]
+
+    def __post_init__(self) -> None:
+        if set(self.phases) != set(self.corners):
+            raise InfeasibleRequestError(
+                f"contact plan names {sorted(self.phases)} differ from corner names "
+                f"{sorted(self.corners)}"
+            )
+        for name, phases in self.phases.items():
+            for before, after in zip(phases, phases[1:]):
+                if after.start_time < before.end_time:
+                    raise InfeasibleRequestError(
+                        f"contact {name!r}: phase starting at {after.start_time} s overlaps "
+                        f"the previous one ending at {before.end_time} s"
+                    )
+        object.__setattr__(self, "phases", MappingProxyType(dict(self.phases)))
+        object.__setattr__(
+            self,
+            "corners",
+            MappingProxyType({k: _frozen_array(v) for k, v in self.corners.items()}),
+        )
+        object.__setattr__(
+            self, "_starts", {k: [p.start_time for p in v] for k, v in self.phases.items()}
+        )
+
+    @property
+    def contact_names(self) -> tuple[str, ...]:
+        return tuple(self.phases)
+
+    def _index_at_or_before(self, name: str, time: float) -> int:
+        return bisect.bisect_right(self._starts[name], time) - 1  # type: ignore[attr-defined]
+
+    def active_phase(self, name: str, time: float) -> ContactPhase | None:
+        """The phase of contact ``name`` that is active at ``time`` [s], or ``None``."""
+        index = self._index_at_or_before(name, time)
+        if index >= 0 and self.phases[name][index].is_active(time):
+            return self.phases[name][index]
+        return None
+
+    def is_active(self, name: str, time: float) -> bool:
+        return self.active_phase(name, time) is not None
+
+    def current_or_next_phase(self, name: str, time: float) -> ContactPhase:
+        """The phase active at ``time``, else the next one, else the last one.
+
+        This is the nominal placement the contact is heading to (or standing on).
+        """
+        phases = self.phases[name]
+        index = self._index_at_or_before(name, time)
+        if index >= 0 and phases[index].is_active(time):
+            return phases[index]
+        return phases[min(index + 1, len(phases) - 1)]
+
+    def end_time(self) -> float:
+        """Time of the last contact change [s] (start of the final phases)."""
+        return max(p[-1].start_time for p in self.phases.values())
+
+
+# --------------------------------------------------------------------------- states
+
+
+@dataclass(frozen=True)
+class CentroidalState:
+    """Centroidal state of the robot.
+
+    Attributes:
+        com_position: centre of mass in the world [m], shape (3,).
+        linear_momentum: total linear momentum [kg m/s], shape (3,).
+        angular_momentum: total angular momentum about the CoM, world axes
+            [kg m^2/s], shape (3,).
+    """
+
+    com_position: np.ndarray
+    linear_momentum: np.ndarray
+    angular_momentum: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("com_position", "linear_momentum", "angular_momentum"):
+            object.__setattr__(self, name, _frozen_array(getattr(self, name), shape=(3,)))
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """What a simulation backend measures.
+
+    Attributes:
+        tick: scheduler tick of the measurement.
+        time: ``tick * base_dt`` [s].
+        mass: total mass [kg].
+        centroidal: centroidal state.
+        contact_positions: contact name -> contact frame origin in the world [m].
+        contact_rotations: contact name -> contact frame orientation, (3, 3).
+        contacts_active: contact name -> whether the contact touches the ground.
+        qpos, qvel: full generalised coordinates in the simulator's convention
+            (``None`` for the reduced centroidal simulator).
+        fallen: a non-foot body touched the ground.
+    """
+
+    tick: int
+    time: float
+    mass: float
+    centroidal: CentroidalState
+    contact_positions: Mapping[str, np.ndarray]
+    contact_rotations: Mapping[str, np.ndarray]
+    contacts_active: Mapping[str, bool]
+    qpos: np.ndarray | None = None
+    qvel: np.ndarray | None = None
+    fallen: bool = False
+
+    @property
+    def com_velocity(self) -> np.ndarray:
+        """CoM velocity [m/s]."""
+        return self.centroidal.linear_momentum / self.mass
+
+
+# --------------------------------------------------------------------------- references
+
+
+@dataclass(frozen=True)
+class CentroidalReference:
+    """The CoM reference sampled at given times.
+
+    Attributes:
+        times: sample times [s], shape (n,).
+        com_position: [m], shape (n, 3).
+        com_velocity: [m/s], shape (n, 3).
+        com_acceleration: [m/s^2], shape (n, 3).
+        angular_momentum: reference angular momentum about the CoM [kg m^2/s], (n, 3).
+    """
+
+    times: np.ndarray
+    com_position: np.ndarray
+    com_velocity: np.ndarray
+    com_acceleration: np.ndarray
+    angular_momentum: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = len(np.atleast_1d(self.times))
+        object.__setattr__(self, "times", _frozen_array(np.atleast_1d(self.times)))
+        for name in ("com_position", "com_velocity", "com_acceleration", "angular_momentum"):
+            object.__setattr__(self, name, _frozen_array(getattr(self, name), shape=(n, 3)))
+
+
+class ComTrajectory:
+    """A CoM reference that can be sampled at any time (planner output).
+
+    Subclasses implement :meth:`sample`. Times outside the planned span are
+    clamped to its ends (zero velocity and acceleration beyond them).
+    """
+
+    def sample(self, times: Sequence[float] | np.ndarray) -> CentroidalReference:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class PlannerOutput:
+    """What the trajectory planner produces.
+
+    Attributes:
+        tick: tick at which it was produced.
+        contact_plan: the contact sequence with nominal footholds.
+        com_trajectory: the CoM reference (position, velocity, acceleration).
+        swing_trajectories: optional contact name -> callable t -> (pos, vel, acc)
+            used by whole-body controllers; ``None`` when not planned.
+    """
+
+    tick: int
+    contact_plan: ContactPlan
+    com_trajectory: ComTrajectory
+    swing_trajectories: Mapping[str, object] | None = None
+
+
+# --------------------------------------------------------------------------- MPC
+
+
+@dataclass(frozen=True)
+class SolverStats:
+    """How one solve went.
+
+    Attributes:
+        success: the solver reported success.
+        status: the solver's return status.
+        iterations: iterations used.
+        solve_time_s: wall-clock time of the solve [s] (logged only, never fed back).
+        cost: optimal cost.
+    """
+
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+    cost: float = float("nan")
+
+
+@dataclass(frozen=True)
+class MpcSolution:
+    """Output of a centroidal MPC.
+
+    Attributes:
+        tick: tick of the measurement the MPC solved from.
+        knot_dt: time between prediction knots [s].
+        corner_forces: contact name -> forces at each corner over the horizon [N],
+            shape (N, n_corners, 3). Index 0 is the force to apply now.
+        contact_positions: contact name -> predicted contact frame origin [m],
+            shape (N + 1, 3).
+        footholds: contact name -> adjusted position of the contact's current or
+            next placement [m], shape (3,).
+        com_position: predicted CoM [m], shape (N + 1, 3).
+        com_velocity: predicted CoM velocity [m/s], shape (N + 1, 3).
+        angular_momentum: predicted angular momentum [kg m^2/s], shape (N + 1, 3).
+        stats: solver statistics.
+        fallback: the solution is the fallback (shifted previous solution)
+            because the solver failed.
+        diagnostics: variant-specific scalars (e.g. adaptation estimate); never
+            needed by consumers for control.
+    """
+
+    tick: int
+    knot_dt: float
+    corner_forces: Mapping[str, np.ndarray]
+    contact_positions: Mapping[str, np.ndarray]
+    footholds: Mapping[str, np.ndarray]
+    com_position: np.ndarray
+    com_velocity: np.ndarray
+    angular_momentum: np.ndarray
+    stats: SolverStats
+    fallback: bool = False
+    diagnostics: Mapping[str, object] = field(default_factory=dict)
+
+    def total_force(self, knot: int = 0) -> np.ndarray:
+        """Sum of all corner forces at ``knot`` [N]."""
+        return sum((f[knot].sum(axis=0) for f in self.corner_forces.values()), np.zeros(3))
+
+
+# --------------------------------------------------------------------------- WBC
+
+
+@dataclass(frozen=True)
+class WbcCommand:
+    """Output of a whole-body controller, consumed by the simulation backend.
+
+    Attributes:
+        tick: tick at which it was produced.
+        joint_torques: actuated joint torques [N m], or ``None``.
+        joint_positions: joint position references [rad] for a joint-level PD, or ``None``.
+        joint_velocities: joint velocity references [rad/s], or ``None``.
+        corner_forces: contact name -> corner forces [N], (n_corners, 3): used by
+            the reduced centroidal simulator, which has no joints.
+        footholds: contact name -> where the contact is placed when it next lands [m].
+        contacts_active: contact name -> whether the contact is commanded in stance.
+    """
+
+    tick: int
+    joint_torques: np.ndarray | None = None
+    joint_positions: np.ndarray | None = None
+    joint_velocities: np.ndarray | None = None
+    corner_forces: Mapping[str, np.ndarray] | None = None
+    footholds: Mapping[str, np.ndarray] | None = None
+    contacts_active: Mapping[str, bool] | None = None

@@ -1,0 +1,1 @@
+"""Trajectory planning: contact sequences, footholds and CoM references."""

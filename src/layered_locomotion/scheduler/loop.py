@@ -1,0 +1,245 @@
+"""The tick loop.
+
+Rules (checked by tests):
+
+* time is an integer tick ``k``; ``t = k * base_dt`` is computed, never accumulated;
+* within a tick the order is fixed: planner -> MPC -> WBC -> sim;
+* a layer fires when ``k % period == 0``, so every layer fires at ``k = 0``;
+* outputs go into zero-order holds stamped with the tick they were made at and
+  become visible ``delay_ticks`` later; a consumer whose input has not arrived
+  yet does not fire, and the simulator then receives an empty (passive) command;
+* wall-clock pacing (``real_time``) only sleeps; measured solve times are logged
+  and never fed back into control;
+* a :class:`~layered_locomotion.exceptions.SolverError` escaping a layer does
+  not crash the loop: the held output stays in use (zero-order hold), the event
+  is counted in ``RunResult.fallbacks`` and the run goes on.
+"""
+
+from __future__ import annotations
+
+import time as wall
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from layered_locomotion.config.layer import BuildContext
+from layered_locomotion.config.stack import StackConfig
+from layered_locomotion.exceptions import LayeredLocomotionError, SolverError
+from layered_locomotion.interfaces import (
+    CentroidalMpc,
+    SimulationBackend,
+    TrajectoryPlanner,
+    WholeBodyController,
+)
+from layered_locomotion.messages import RobotState, WbcCommand
+from layered_locomotion.registry import LAYERS
+from layered_locomotion.scheduler.holds import Hold
+from layered_locomotion.scheduler.recorder import Recorder
+
+ProgressCallback = Callable[[int, int], None]
+"""Called as ``progress(ticks_done, ticks_total)``."""
+
+
+@dataclass
+class RunResult:
+    """Outcome of a run.
+
+    Attributes:
+        success: the run completed all ticks and the robot did not fall.
+        completed: all ticks ran (False if stopped by a fall or an error).
+        fell: the simulator reported a fall (a non-foot body touched the ground,
+            or the reduced model left its valid region).
+        error: message of the error that stopped the run, if any.
+        ticks_run: ticks executed.
+        sim_time_s: simulated time [s].
+        wall_time_s: wall-clock time of the loop [s].
+        call_counts: layer -> number of times it fired.
+        fallbacks: layer -> number of solver failures handled by a fallback.
+        solve_times_s: layer -> list of wall-clock step durations [s].
+        log: recorded time series (name -> array, first axis is time).
+    """
+
+    success: bool
+    completed: bool
+    fell: bool
+    error: str | None
+    ticks_run: int
+    sim_time_s: float
+    wall_time_s: float
+    call_counts: dict[str, int]
+    fallbacks: dict[str, int]
+    solve_times_s: dict[str, list[float]]
+    log: dict[str, np.ndarray] = field(repr=False)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time per wall-clock time (> 1 is faster than real time)."""
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+
+    def median_solve_ms(self) -> dict[str, float | None]:
+        """Layer -> median step duration [ms] (None if it never fired)."""
+        return {
+            layer: (float(np.median(times)) * 1e3 if times else None)
+            for layer, times in self.solve_times_s.items()
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary of the run."""
+        return {
+            "success": self.success,
+            "completed": self.completed,
+            "fell": self.fell,
+            "error": self.error,
+            "ticks_run": self.ticks_run,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": self.real_time_factor,
+            "call_counts": dict(self.call_counts),
+            "fallbacks": dict(self.fallbacks),
+            "median_solve_ms": self.median_solve_ms(),
+        }
+
+
+class Stack:
+    """Four built layers and the schedule that drives them."""
+
+    def __init__(
+        self,
+        *,
+        config: StackConfig,
+        planner: TrajectoryPlanner,
+        mpc: CentroidalMpc,
+        wbc: WholeBodyController,
+        sim: SimulationBackend,
+    ) -> None:
+        self.config = config
+        self.schedule = config.schedule
+        self.planner = planner
+        self.mpc = mpc
+        self.wbc = wbc
+        self.sim = sim
+        self.periods = {layer: self.schedule.period_ticks(layer) for layer in LAYERS}
+
+    def run(
+        self,
+        *,
+        progress: ProgressCallback | None = None,
+        stop_on_fall: bool = True,
+        recorder: Recorder | None = None,
+    ) -> RunResult:
+        """Run the whole schedule and return the result; never raises for a
+        solver failure or a fall (they are reported in the result)."""
+        schedule = self.schedule
+        recorder = recorder or Recorder()
+        delays = schedule.delay_ticks
+        plan_hold: Hold = Hold(delays.planner)
+        mpc_hold: Hold = Hold(delays.mpc)
+        wbc_hold: Hold = Hold(delays.wbc)
+        counts = {layer: 0 for layer in LAYERS}
+        fallbacks = {layer: 0 for layer in LAYERS}
+        solve_times: dict[str, list[float]] = {layer: [] for layer in LAYERS}
+        error: str | None = None
+        fell = False
+        tick = 0
+        n_ticks = schedule.n_ticks
+        start = wall.perf_counter()
+
+        def timed(layer: str, call: Callable[[], Any]) -> Any:
+            counts[layer] += 1
+            began = wall.perf_counter()
+            try:
+                return call()
+            finally:
+                solve_times[layer].append(wall.perf_counter() - began)
+
+        try:
+            state: RobotState = self.sim.reset(plan=self.planner.initial_plan())
+            for layer in (self.planner, self.mpc, self.wbc):
+                layer.reset(initial_state=state)
+            recorder.record(state, plan_hold.value, mpc_hold.value)
+            for tick in range(n_ticks):
+                now = schedule.time_of(tick)
+                for hold in (plan_hold, mpc_hold, wbc_hold):
+                    hold.advance(tick)
+                if tick % self.periods["planner"] == 0:
+                    plan = timed("planner", lambda: self.planner.step(state, tick=tick, time=now))
+                    plan_hold.put(plan, tick=tick)
+                if tick % self.periods["mpc"] == 0 and plan_hold.value is not None:
+                    try:
+                        solution = timed(
+                            "mpc",
+                            lambda: self.mpc.step(state, plan_hold.value, tick=tick, time=now),
+                        )
+                        if solution.fallback:
+                            fallbacks["mpc"] += 1
+                        mpc_hold.put(solution, tick=tick)
+                    except SolverError:
+                        fallbacks["mpc"] += 1  # keep holding the previous output
+                if (
+                    tick % self.periods["wbc"] == 0
+                    and plan_hold.value is not None
+                    and mpc_hold.value is not None
+                ):
+                    try:
+                        command = timed(
+                            "wbc",
+                            lambda: self.wbc.step(
+                                state, plan_hold.value, mpc_hold.value, tick=tick, time=now
+                            ),
+                        )
+                        wbc_hold.put(command, tick=tick)
+                    except SolverError:
+                        fallbacks["wbc"] += 1
+                if tick % self.periods["sim"] == 0:
+                    command = wbc_hold.value or WbcCommand(tick=tick)
+                    state = timed("sim", lambda: self.sim.step(command, tick=tick, time=now))
+                    recorder.record(state, plan_hold.value, mpc_hold.value)
+                    if state.fallen:
+                        fell = True
+                        if stop_on_fall:
+                            tick += 1
+                            break
+                if schedule.real_time:
+                    lag = schedule.time_of(tick + 1) - (wall.perf_counter() - start)
+                    if lag > 0:
+                        wall.sleep(lag)
+                if progress is not None and (tick + 1) % max(1, n_ticks // 100) == 0:
+                    progress(tick + 1, n_ticks)
+            else:
+                tick = n_ticks
+        except LayeredLocomotionError as failure:
+            error = f"{type(failure).__name__}: {failure}"
+        finally:
+            self.sim.close()
+        fallbacks["wbc"] += getattr(self.wbc, "fallback_count", 0)
+        completed = error is None and not (fell and stop_on_fall) and tick == n_ticks
+        return RunResult(
+            success=completed and not fell,
+            completed=completed,
+            fell=fell,
+            error=error,
+            ticks_run=tick,
+            sim_time_s=schedule.time_of(tick),
+            wall_time_s=wall.perf_counter() - start,
+            call_counts=counts,
+            fallbacks=fallbacks,
+            solve_times_s=solve_times,
+            log=recorder.arrays(),
+        )
+
+
+def build_stack(config: StackConfig) -> Stack:
+    """Build every layer of ``config`` (imports the heavy implementations)."""
+    rng = np.random.default_rng(config.schedule.seed)
+    layers = {}
+    for layer in LAYERS:
+        context = BuildContext(
+            robot=config.robot,
+            scenario=config.scenario,
+            base_dt=config.schedule.base_dt,
+            period_ticks=config.schedule.period_ticks(layer),
+            rng=rng,
+        )
+        layers[layer] = getattr(config, layer).build(context)
+    return Stack(config=config, **layers)

@@ -1,0 +1,97 @@
+"""A plugin outside this repository is found through a real entry point."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from layered_locomotion import registry
+from layered_locomotion.config.stack import config_from_dict
+
+PLUGIN_SOURCE = '''
+from typing import Literal
+from layered_locomotion.centroidal.mpc_config import CentroidalMpcConfig
+
+
+class DampedMpcConfig(CentroidalMpcConfig):
+    """A third-party variant: the nominal problem with a stronger force-rate weight."""
+
+    kind: Literal["damped"] = "damped"
+    extra_rate_weight: float = 100.0
+
+    def build(self, context):
+        from my_mpc_plugin.controller import DampedMpc
+        return DampedMpc(self, context)
+'''
+
+CONTROLLER_SOURCE = '''
+import casadi
+from layered_locomotion.centroidal.mpc_base import OcpMpc
+
+
+class DampedMpc(OcpMpc):
+    problem_name = "damped_mpc"
+
+    def extend(self, ocp, builder):
+        for forces in ocp.forces.values():
+            for force in forces:
+                builder.add_cost(self.config.extra_rate_weight * casadi.sumsqr(force[:, 1:] - force[:, :-1]))
+'''
+
+
+@pytest.fixture
+def plugin_path(tmp_path, monkeypatch):
+    package = tmp_path / "my_mpc_plugin"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "config.py").write_text(PLUGIN_SOURCE)
+    (package / "controller.py").write_text(CONTROLLER_SOURCE)
+    dist_info = tmp_path / "my_mpc_plugin-0.1.dist-info"
+    dist_info.mkdir()
+    (dist_info / "METADATA").write_text("Metadata-Version: 2.1\nName: my-mpc-plugin\nVersion: 0.1\n")
+    (dist_info / "entry_points.txt").write_text(
+        textwrap.dedent(
+            """
+            [layered_locomotion.mpc]
+            damped = my_mpc_plugin.config:DampedMpcConfig
+            """
+        )
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    registry.refresh()
+    yield tmp_path
+    registry.refresh()
+
+
+def test_third_party_mpc_is_discovered_and_builds(plugin_path):
+    assert "damped" in registry.installed_kinds("mpc")
+    config = config_from_dict(
+        {
+            "planner": {"kind": "footsteps", "footsteps": "builtin:stand"},
+            "mpc": {"kind": "damped", "horizon_knots": 4, "extra_rate_weight": 5.0},
+            "wbc": {"kind": "passthrough"},
+            "sim": {"kind": "centroidal"},
+            "schedule": {"rates": {"planner": 10, "mpc": 10, "wbc": 1000, "sim": 1000}, "duration_s": 0.3},
+        }
+    )
+    assert type(config.mpc).__name__ == "DampedMpcConfig"
+    from layered_locomotion.scheduler import build_stack
+
+    result = build_stack(config).run()
+    assert result.success and result.call_counts["mpc"] == 3
+    assert type(build_stack(config).mpc).__name__ == "DampedMpc"
+
+
+def test_cli_lists_the_third_party_kind(plugin_path):
+    env_path = f"{plugin_path}"
+    out = subprocess.run(
+        [sys.executable, "-m", "layered_locomotion.cli", "plugins"],
+        capture_output=True,
+        text=True,
+        env={**__import__("os").environ, "PYTHONPATH": env_path},
+        check=True,
+    )
+    assert "damped" in out.stdout and "stable" in out.stdout
