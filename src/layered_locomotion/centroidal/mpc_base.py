@@ -104,6 +104,7 @@ class OcpMpc(CentroidalMpc):
             "angmom0": state.centroidal.angular_momentum / mass,
             "com_ref": reference.com_position.T,
             "angmom_ref": reference.angular_momentum.T / mass,
+            "disturbance": np.zeros(3),
         }
         active = {
             c.name: np.array([contact_plan.is_active(c.name, t) for t in times], dtype=float)

@@ -8,11 +8,12 @@ to SI happens at the MPC's boundary.
 Knots ``k = 0..N`` are ``Δ`` apart. For each contact ``c`` and corner ``j``::
 
     com[k+1] = com[k] + Δ vel[k]
-    vel[k+1] = vel[k] + Δ (Σ Γ_ck f_cj[k] + g)
+    vel[k+1] = vel[k] + Δ (Σ Γ_ck f_cj[k] + g + d)
     L[k+1]   = L[k]   + Δ Σ Γ_ck (p_c[k] + R_ck r_j − com[k]) × f_cj[k]
     p_c[k+1] = p_c[k] + Δ (1 − Γ_ck) v_c[k]
 
-with a linearised friction cone on every corner force (k < N), a box on the
+where ``d`` is a constant force per unit mass assumed on the CoM (a
+parameter: zero for the nominal controller), with a linearised friction cone on every corner force (k < N), a box on the
 contact location in the nominal foot frame at every knot where the contact is
 on the ground, and the cost of the nominal controller (CoM error, angular
 momentum, contact deviation, corner-force symmetry, force rate of change and a
@@ -112,6 +113,9 @@ class CentroidalOcp:
         self.angmom0 = b.parameter("angmom0", 3)
         self.com_ref = b.parameter("com_ref", 3, n + 1)
         self.angmom_ref = b.parameter("angmom_ref", 3, n + 1)
+        # Constant force per unit mass on the CoM assumed by the prediction
+        # (zero for the nominal controller).
+        self.disturbance = b.parameter("disturbance", 3)
         self.position0: dict[str, casadi.SX] = {}
         self.nominal: dict[str, casadi.SX] = {}
         self.rotation: dict[str, casadi.SX] = {}
@@ -170,6 +174,7 @@ class CentroidalOcp:
                 corner_forces,
                 corner_status,
                 mass=1.0,
+                external_force=self.disturbance,
                 ops=ops,
             )
             b.equal(self.com[:, k + 1], self.com[:, k] + dt * rate.com_velocity)

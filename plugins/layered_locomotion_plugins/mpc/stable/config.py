@@ -25,6 +25,10 @@ class StableMpcConfig(CentroidalMpcConfig):
             penalised linearly by ``slack_weight`` (else hard).
         slack_weight: weight of the slacks.
         adaptation_gain: γ in θ̂̇ = γ z2 (the paper: 1).
+        predict_with_estimate: the prediction model includes the current
+            estimate θ̂ as a constant force on the CoM, so the predicted
+            closed loop is the paper's ż2 = −k2 z2 + ν; ``False`` predicts with
+            the nominal (θ = 0) dynamics.
         feedback_weight: weight on ‖ν‖², the deviation of the applied
             aggregate force from the adaptive feedback u_n, at the knots where
             the stability constraints apply (0: not penalised).
@@ -39,6 +43,7 @@ class StableMpcConfig(CentroidalMpcConfig):
     soft_constraints: bool = True
     slack_weight: PositiveFloat = 1e3
     adaptation_gain: NonNegativeFloat = 1.0
+    predict_with_estimate: bool = False
     feedback_weight: float = Field(0.0, ge=0)
 
     def build(self, context: BuildContext):

@@ -124,6 +124,7 @@ class StableMpc(OcpMpc):
             )
         self._last_adaptation_time = time
         return {
+            "disturbance": self.theta_hat.copy() if self.config.predict_with_estimate else np.zeros(3),
             "vel_ref": reference.com_velocity.T,
             "acc_ref": reference.com_acceleration.T,
             "theta_hat": self.theta_hat.copy(),
