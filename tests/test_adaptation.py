@@ -43,10 +43,12 @@ def test_opposite_sign_diverges():
     assert lyapunov[-1] > 10 * lyapunov[0]
 
 
-def test_stable_mpc_estimate_moves_to_the_unknown_force():
-    force = [0.15 * 56.7 * 9.81, 0.0, 0.0]
-    result = run_config_dict(base_config("stable", force=force, duration_s=8.0))
+def test_stable_mpc_estimate_converges_to_the_unknown_force():
+    force = [0.1 * 56.7 * 9.81, 0.0, 0.0]
+    result = run_config_dict(base_config("stable", force=force, duration_s=6.0))
     assert result.completed
     theta_hat = result.log["mpc/theta_hat"]
-    assert theta_hat[-1, 0] > 0.4 * force[0]  # growing towards the true force, right sign
-    assert abs(theta_hat[-1, 1]) < 0.1 * force[0]
+    assert abs(theta_hat[-1, 0] - force[0]) < 0.1 * force[0]
+    assert np.linalg.norm(theta_hat[-1, 1:]) < 0.1 * force[0]
+    error = np.linalg.norm(result.log["com"] - result.log["com_reference"], axis=1)[1:]
+    assert np.max(error) < 0.1  # bounded CoM error

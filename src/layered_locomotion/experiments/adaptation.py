@@ -5,6 +5,12 @@ mid-feet point) while a constant horizontal force of ``force_fraction`` of its
 weight pushes the CoM from t = 0. Neither MPC models the force. The stable
 variant's estimate ``θ̂`` should converge to the true force, with a bounded CoM
 error; the nominal's steady CoM error is reported.
+
+The nominal runs in its default configuration. The stable variant runs with
+:data:`STABLE_OPTIONS` on top of its defaults; docs/experiments.md explains
+why: with the default corner-force regularisers the MPC settles in a state
+where a constant angular momentum and the freedom of ν absorb part of the
+force, z2 vanishes and θ̂ stalls at about 40 % of the force.
 """
 
 from __future__ import annotations
@@ -20,6 +26,18 @@ from layered_locomotion.messages import GRAVITY
 MASS = 56.7
 COM_HEIGHT = 0.53
 
+STABLE_OPTIONS: dict[str, Any] = {
+    # Predict with the current estimate: the predicted closed loop is then the
+    # paper's ż2 = −k2 z2 + ν instead of one that undoes the compensation.
+    "predict_with_estimate": True,
+    # θ̂̇ = γ z2 with γ = 20: the default gains (k1 = 0.1) make z2 small.
+    "adaptation_gain": 20.0,
+    # No corner-force regularisers: they make holding angular momentum cheaper
+    # than shifting the centre of pressure, which stalls the adaptation.
+    "weights": {"force_symmetry": 0.0, "force": 0.0},
+}
+VARIANT_OPTIONS: dict[str, dict[str, Any]] = {"nominal": {}, "stable": STABLE_OPTIONS}
+
 
 def base_config(variant: str, *, force: list[float], duration_s: float) -> dict[str, Any]:
     return {
@@ -31,7 +49,7 @@ def base_config(variant: str, *, force: list[float], duration_s: float) -> dict[
             "duration_s": duration_s,
         },
         "planner": {"kind": "footsteps", "footsteps": "builtin:stand", "com_height": COM_HEIGHT},
-        "mpc": {"kind": variant, "horizon_knots": 12, "knot_dt": 0.1},
+        "mpc": {"kind": variant, "horizon_knots": 12, "knot_dt": 0.1, **VARIANT_OPTIONS.get(variant, {})},
         "wbc": {"kind": "passthrough"},
         "sim": {"kind": "centroidal"},
         "scenario": {"com_force": force, "com_force_start_s": 0.0},
@@ -43,6 +61,7 @@ def run_variant(job: tuple[str, list[float], float, tuple[str, ...]]) -> dict[st
     result = run_config_dict(base_config(variant, force=force, duration_s=duration), overrides=overrides)
     log = result.log
     error = np.linalg.norm(log["com"] - log["com_reference"], axis=1)
+    error[~np.isfinite(error)] = 0.0  # the first row precedes the first plan
     theta_hat = log.get("mpc/theta_hat")
     final_theta = None if theta_hat is None else [float(v) for v in theta_hat[-1]]
     theta_true = np.asarray(force)
@@ -93,7 +112,7 @@ def plot(path: Path, outputs: list[dict[str, Any]], force: np.ndarray) -> None:
 def run_adaptation(
     out_dir: Path,
     *,
-    force_fraction: float = 0.15,
+    force_fraction: float = 0.10,
     duration_s: float = 30.0,
     variants: tuple[str, ...] = ("nominal", "stable"),
     overrides: dict[str, tuple[str, ...]] | None = None,

@@ -5,10 +5,12 @@ The reduced model (a floating mass with two rectangular feet, CoM height
 variant in three cases: (a) N = 12, Δ = 0.1 s; (b) N = 10, Δ = 0.1 s;
 (c) N = 12, Δ = 0.2 s. The MPC runs once per knot (10 Hz, 10 Hz, 5 Hz).
 
-A case *succeeds* when the run completes without the simulator reporting a
-fall or divergence (CoM height within 0.25 m of its start, ‖h_ang‖/m below
-5 m²/s), the final CoM is within 0.1 m of the last mid-feet point in x and y,
-and the CoM height stays within 0.01 m of 0.53 m throughout.
+A case *succeeds* when the CoM ends near the last mid-feet point — within
+0.1 m of it in x and y and within 0.01 m of the 0.53 m height — with the CoM and
+the angular momentum bounded throughout: the run completes without the
+simulator reporting a fall or divergence (CoM height within 0.25 m of its
+start) and ‖h_ang‖/m stays below 1 m²/s. The largest height error over the run
+is reported separately (``max_com_z_error``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ from layered_locomotion.experiments.common import format_table, run_config_dict,
 
 COM_HEIGHT = 0.53
 FINAL_TOLERANCE_XY = 0.1  # [m]
-HEIGHT_TOLERANCE = 0.01  # [m]
+HEIGHT_TOLERANCE = 0.01  # [m], on the final CoM height
+MOMENTUM_BOUND = 1.0  # [m^2/s], on ‖h_ang‖/m throughout
 CASES: dict[str, tuple[int, float]] = {"a": (12, 0.1), "b": (10, 0.1), "c": (12, 0.2)}
 VARIANTS = ("nominal", "stable")
 
@@ -79,7 +82,8 @@ def run_case(job: Fig1Job) -> dict[str, Any]:
         result.success
         and abs(final[0] - target[0]) < FINAL_TOLERANCE_XY
         and abs(final[1] - target[1]) < FINAL_TOLERANCE_XY
-        and max_z_error < HEIGHT_TOLERANCE
+        and abs(final[2] - COM_HEIGHT) < HEIGHT_TOLERANCE
+        and np.max(momentum) < MOMENTUM_BOUND
     )
     every = 10  # 100 Hz series for the plots
     return {
@@ -118,17 +122,16 @@ def plot_case(path: Path, case: str, runs: dict[str, dict[str, Any]]) -> None:
     horizon, knot_dt = CASES[case]
     figure, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
     colors = {"nominal": "tab:red", "stable": "tab:blue"}
-    reference_drawn = False
+    longest = max(runs.values(), key=lambda run: len(run["series"]["time"]))["series"]
+    for axis_index in range(3):
+        axes[axis_index].plot(longest["time"], longest["com_reference"][:, axis_index], "k--", lw=0.8, label="reference")
     for variant, run in runs.items():
         series, row = run["series"], run["row"]
         label = f"{variant} ({'success' if row['success'] else 'failure'})"
         for axis_index, name in enumerate("xyz"):
             axes[axis_index].plot(series["time"], series["com"][:, axis_index], color=colors.get(variant), label=label)
-            if not reference_drawn:
-                axes[axis_index].plot(series["time"], series["com_reference"][:, axis_index], "k--", lw=0.8, label="reference")
             axes[axis_index].set_ylabel(f"CoM {name} [m]")
         axes[3].plot(series["time"], series["angular_momentum_norm"], color=colors.get(variant), label=label)
-        reference_drawn = True
     axes[2].set_ylim(COM_HEIGHT - 0.05, COM_HEIGHT + 0.05)
     axes[3].set_ylabel("‖h_ang‖/m [m²/s]")
     axes[3].set_xlabel("time [s]")

@@ -37,7 +37,7 @@ class StableMpcConfig(CentroidalMpcConfig):
     kind: Literal["stable"] = "stable"
     k1: Vector3 = (0.1, 0.1, 0.1)
     k2: Vector3 = (0.5, 0.5, 0.5)
-    stability_knots: Literal["first", "horizon"] = "first"
+    stability_knots: Literal["first", "horizon"] = "horizon"
     angular_momentum_constraint: Literal["contraction", "norm_bound", "none"] = "norm_bound"
     angular_momentum_bound: PositiveFloat = 0.3
     soft_constraints: bool = True
