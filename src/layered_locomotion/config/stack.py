@@ -49,16 +49,16 @@ class StackConfig(StrictModel):
 
 
 def _format_errors(error: ValidationError, source: str) -> ConfigError:
-    lines = []
-    first_path = None
+    """One ConfigError naming every bad field by its dotted path."""
+    problems = []
     for item in error.errors():
         path = ".".join(str(part) for part in item["loc"]) or "<root>"
-        first_path = first_path or path
-        message = item["msg"].removeprefix("Value error, ")
-        lines.append(f"  {path}: {message}")
-    return ConfigError(f"invalid config {source}:\n" + "\n".join(lines), path=None) if len(
-        lines
-    ) > 1 else ConfigError(f"invalid config {source}: {lines[0].strip()}", path=first_path)
+        problems.append((path, item["msg"].removeprefix("Value error, ")))
+    if len(problems) == 1:
+        path, message = problems[0]
+        return ConfigError(f"{message} (in {source})", path=path)
+    listing = "\n".join(f"  {path}: {message}" for path, message in problems)
+    return ConfigError(f"invalid config {source}:\n{listing}", path=problems[0][0])
 
 
 def parse_override(assignment: str) -> tuple[list[str], Any]:
