@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Literal, Union
 
 import numpy as np
 from pydantic import Field, PositiveFloat, field_validator
 
 from layered_locomotion.config.layer import StrictModel
+
+if TYPE_CHECKING:
+    from layered_locomotion.robots import RobotModel
 
 Vector3 = tuple[float, float, float]
 
@@ -79,4 +84,54 @@ def robot_corners(robot: object) -> dict[str, np.ndarray]:
     return corners()
 
 
-RobotConfig = Annotated[Union[FloatingMassRobot], Field(discriminator="kind")]
+@lru_cache(maxsize=None)
+def _cached_robot_model(name: str, cwd: str) -> "RobotModel":
+    # Keyed by the working directory too: relative model paths resolve against it.
+    from layered_locomotion.robots import load_robot
+
+    return load_robot(name)
+
+
+class ModelRobot(StrictModel):
+    """A full robot model: MuJoCo + Pinocchio from one description YAML.
+
+    Validating this config imports neither MuJoCo nor Pinocchio; the model is
+    loaded on first use (:meth:`robot_model`, :attr:`mass`, ...) and cached, one
+    :class:`~layered_locomotion.robots.RobotModel` per name and working
+    directory per process. Layers that mutate the returned model must copy it.
+
+    Attributes:
+        name: robot name (``configs/robots/<name>.yaml``) or a YAML path.
+    """
+
+    kind: Literal["model"] = "model"
+    name: str = Field(min_length=1)
+
+    def robot_model(self) -> "RobotModel":
+        """The loaded (cached) robot model.
+
+        Raises:
+            ModelError: unknown robot or model file that does not load.
+        """
+        return _cached_robot_model(self.name, str(Path.cwd()))
+
+    @property
+    def mass(self) -> float:
+        """Total mass of the model [kg]."""
+        return self.robot_model().mass
+
+    @property
+    def friction(self) -> float:
+        """Friction coefficient the controllers assume."""
+        return self.robot_model().friction
+
+    @property
+    def contact_names(self) -> tuple[str, ...]:
+        return self.robot_model().contact_names
+
+    def corners(self) -> dict[str, np.ndarray]:
+        """Contact name -> corner positions in the contact frame [m], (n, 3)."""
+        return self.robot_model().corners()
+
+
+RobotConfig = Annotated[Union[FloatingMassRobot, ModelRobot], Field(discriminator="kind")]

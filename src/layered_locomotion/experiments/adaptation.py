@@ -15,6 +15,7 @@ force, z2 vanishes and θ̂ stalls at about 40 % of the force.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -56,8 +57,19 @@ def base_config(variant: str, *, force: list[float], duration_s: float) -> dict[
     }
 
 
-def run_variant(job: tuple[str, list[float], float, tuple[str, ...]]) -> dict[str, Any]:
-    variant, force, duration, overrides = job
+@dataclass(frozen=True)
+class AdaptationJob:
+    variant: str
+    force: tuple[float, float, float]
+    duration_s: float
+    overrides: tuple[str, ...] = ()
+
+    def __str__(self) -> str:
+        return f"{self.variant} ({self.duration_s:g} s, force {self.force[0]:.1f} N)"
+
+
+def run_variant(job: AdaptationJob) -> dict[str, Any]:
+    variant, force, duration, overrides = job.variant, list(job.force), job.duration_s, job.overrides
     result = run_config_dict(base_config(variant, force=force, duration_s=duration), overrides=overrides)
     log = result.log
     error = np.linalg.norm(log["com"] - log["com_reference"], axis=1)
@@ -121,7 +133,7 @@ def run_adaptation(
     """Run both variants, write ``results.json``/``.csv`` and ``adaptation.png``."""
     overrides = overrides or {}
     force = [force_fraction * MASS * float(-GRAVITY[2]), 0.0, 0.0]
-    jobs = [(variant, force, duration_s, tuple(overrides.get(variant, ()))) for variant in variants]
+    jobs = [AdaptationJob(variant, tuple(force), duration_s, tuple(overrides.get(variant, ()))) for variant in variants]
     outputs = run_parallel(run_variant, jobs, workers=workers, label="adaptation")
     rows = [output["row"] for output in outputs]
     write_table(out_dir, "results", rows, key="variants")

@@ -1,6 +1,6 @@
 """The multi-rate scheduler: integer ticks, fixed layer order, zero-order holds."""
 
 from layered_locomotion.scheduler.holds import Held, Hold
-from layered_locomotion.scheduler.loop import RunResult, Stack, build_stack
+from layered_locomotion.scheduler.loop import RunResult, Stack, build_layer, build_stack, layer_context
 
-__all__ = ["Held", "Hold", "RunResult", "Stack", "build_stack"]
+__all__ = ["Held", "Hold", "RunResult", "Stack", "build_layer", "build_stack", "layer_context"]

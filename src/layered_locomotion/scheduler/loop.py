@@ -229,17 +229,25 @@ class Stack:
         )
 
 
+def layer_context(config: StackConfig, layer: str, rng: np.random.Generator) -> BuildContext:
+    """What ``layer`` of ``config`` receives at build time."""
+    return BuildContext(
+        robot=config.robot,
+        scenario=config.scenario,
+        base_dt=config.schedule.base_dt,
+        period_ticks=config.schedule.period_ticks(layer),
+        rng=rng,
+    )
+
+
+def build_layer(config: StackConfig, layer: str, *, rng: np.random.Generator | None = None) -> Any:
+    """Build one layer of ``config`` alone (e.g. to unit-test it)."""
+    rng = rng if rng is not None else np.random.default_rng(config.schedule.seed)
+    return getattr(config, layer).build(layer_context(config, layer, rng))
+
+
 def build_stack(config: StackConfig) -> Stack:
     """Build every layer of ``config`` (imports the heavy implementations)."""
     rng = np.random.default_rng(config.schedule.seed)
-    layers = {}
-    for layer in LAYERS:
-        context = BuildContext(
-            robot=config.robot,
-            scenario=config.scenario,
-            base_dt=config.schedule.base_dt,
-            period_ticks=config.schedule.period_ticks(layer),
-            rng=rng,
-        )
-        layers[layer] = getattr(config, layer).build(context)
+    layers = {layer: build_layer(config, layer, rng=rng) for layer in LAYERS}
     return Stack(config=config, **layers)

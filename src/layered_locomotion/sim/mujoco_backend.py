@@ -1,0 +1,263 @@
+"""MuJoCo simulation backend.
+
+Each :meth:`MujocoSimulator.step` applies the held :class:`WbcCommand` for one
+sim period: ``ctrl = τ_ff + Kp (q_ref − q) + Kd (q̇_ref − q̇)`` (the PD only when
+the command carries references), plus the scenario's pushes and constant
+force, then integrates one MuJoCo step. The step is split into
+``mj_step2`` / ``mj_step1`` so that the positions, contacts and kinematics
+measured at the end of the step belong to the new state.
+
+The measured centroidal state comes from the *controller's* Pinocchio model
+evaluated at the simulated joint state, as a robot's state estimator would:
+an unmodelled payload moves the robot but is not in the reported mass or CoM.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from layered_locomotion.config.layer import BuildContext
+from layered_locomotion.config.robot import ModelRobot
+from layered_locomotion.exceptions import ConfigError
+from layered_locomotion.interfaces.sim import SimulationBackend
+from layered_locomotion.messages import CentroidalState, PlannerOutput, RobotState, WbcCommand
+from layered_locomotion.sim import mujoco_scene_builder as scene
+from layered_locomotion.sim.mujoco_config import MujocoSimConfig
+
+
+def _rpy_to_wxyz(rpy: tuple[float, float, float]) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_euler2Quat(quat, np.asarray(rpy, dtype=float), "xyz")
+    return quat
+
+
+class _Push:
+    """A scheduled force on one scene body."""
+
+    def __init__(self, *, force: np.ndarray, start: float, end: float, body: int) -> None:
+        self.force, self.start, self.end, self.body = force, start, end, body
+
+    def active(self, time: float) -> bool:
+        # Half a tick of tolerance: times are tick * dt, not exact decimals.
+        return self.start - 1e-9 <= time < self.end - 1e-9
+
+
+class MujocoSimulator(SimulationBackend):
+    """The robot of ``robot: {kind: model}`` in a MuJoCo scene with the scenario's
+    terrain, payload and pushes."""
+
+    def __init__(self, config: MujocoSimConfig, context: BuildContext) -> None:
+        if not isinstance(context.robot, ModelRobot):
+            raise ConfigError(
+                f"the mujoco simulator needs robot kind 'model', got {context.robot.kind!r}", path="robot.kind"
+            )
+        self.config = config
+        self.robot = context.robot.robot_model()
+        self.base_dt = context.base_dt
+        self.period_ticks = context.period_ticks
+        scenario = context.scenario
+        robot = self.robot
+        root = scene.root_body_name(robot)
+
+        spec = scene.robot_spec(robot)
+        if scenario.payload is not None:
+            scene.add_payload(spec, scenario.payload, carrier=scenario.payload.body or root)
+        for index, push in enumerate(scenario.pushes):
+            scene.robot_body(spec, push.body or root, path=f"scenario.pushes.{index}.body")
+        scene.ensure_light(spec)
+        scene.add_terrain(spec, scenario.terrain, rng=_terrain_rng(scenario.terrain, context.rng), friction=robot.friction)
+        self.model = scene.compile_scene(spec, robot)
+        self.model.opt.timestep = context.layer_dt
+        self.model.opt.integrator = (
+            mujoco.mjtIntegrator.mjINT_IMPLICITFAST if config.integrator == "implicitfast" else mujoco.mjtIntegrator.mjINT_EULER
+        )
+        self.data = mujoco.MjData(self.model)
+
+        m = self.model
+        self.root_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, root)
+        self.pushes = [
+            _Push(
+                force=np.asarray(p.force, dtype=float),
+                start=p.start_s,
+                end=p.start_s + p.duration_s,
+                body=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p.body or root),
+            )
+            for p in scenario.pushes
+        ]
+        self.com_force = np.asarray(scenario.com_force, dtype=float)
+        self.com_force_start = scenario.com_force_start_s
+
+        # Robot bodies/geoms by name: the scene's indices may differ from robot.mj_model's.
+        self.contact_bodies = [
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.mj_model.body(int(b)).name)
+            for b in robot.contact_body_ids
+        ]
+        self.foot_geoms: list[set[int]] = []
+        for geoms in robot.contact_geom_ids:
+            mapped = set()
+            for geom in geoms:
+                body = int(robot.mj_model.geom_bodyid[geom])
+                rank = geom - int(robot.mj_model.body_geomadr[body])
+                scene_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.mj_model.body(body).name)
+                mapped.add(int(m.body_geomadr[scene_body]) + rank)
+            self.foot_geoms.append(mapped)
+        self.geom_to_contact = {g: i for i, geoms in enumerate(self.foot_geoms) for g in geoms}
+        # Ground: every geom welded to the world (floor and terrain).
+        self.ground_geom = m.body_weldid[m.geom_bodyid] == 0
+
+        self.kp = robot.joint_kp * config.pd_gain_scale
+        self.kd = robot.joint_kd * config.pd_gain_scale
+        self.pin_data = robot.pin_model.createData()
+        self._applied = np.zeros(m.nv)
+        self._recorder = None
+        if config.video_path is not None:
+            from layered_locomotion.sim.mujoco_video import VideoRecorder
+
+            self._recorder = VideoRecorder(m, path=config.video_path, fps=config.video_fps)
+
+    # ------------------------------------------------------------------ run
+
+    def reset(self, *, plan: PlannerOutput | None = None) -> RobotState:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        qpos = self.robot.nominal_configuration()
+        if self.config.initial_base_position is not None:
+            qpos[:3] = self.config.initial_base_position
+        qpos[3:7] = _rpy_to_wxyz(self.config.initial_base_rpy)
+        d.qpos[:] = qpos
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        return self._measure(0)
+
+    def step(self, command: WbcCommand, *, tick: int, time: float) -> RobotState:
+        m, d = self.model, self.data  # (joint_torques also sets the PD's joint damping)
+        d.ctrl[:] = self.joint_torques(command)
+        d.qfrc_applied[:] = self._external_forces(time)
+        mujoco.mj_step2(m, d)
+        mujoco.mj_step1(m, d)
+        if self._recorder is not None:
+            self._recorder.maybe_capture(d, time=time + m.opt.timestep)
+        return self._measure(tick + self.period_ticks)
+
+    def close(self) -> None:
+        if self._recorder is not None:
+            self._recorder.close()
+            self._recorder = None
+
+    # ------------------------------------------------------------------ actuation
+
+    def joint_torques(self, command: WbcCommand) -> np.ndarray:
+        """Motor torques [N m] for ``command`` at the current state (before clipping
+        to the actuator ranges, which MuJoCo applies), and the joint damping.
+
+        The PD's damping ``−Kd q̇`` is not in the returned torque: it is MuJoCo's
+        joint damping (``dof_damping`` = Kd while the command has velocity
+        references), which the ``implicitfast`` integrator treats implicitly. An
+        explicit ``Kd`` at 1 kHz is unstable on light joints (Kd dt / I > 2 for a
+        wrist), where a motor board running at tens of kHz is not.
+        """
+        d = self.data
+        torque = np.zeros(self.model.nu)
+        if command.joint_torques is not None:
+            torque += command.joint_torques
+        damping = 0.0
+        if self.config.joint_pd:
+            if command.joint_positions is not None:
+                torque += self.kp * (command.joint_positions - d.qpos[7:])
+            if command.joint_velocities is not None:
+                torque += self.kd * command.joint_velocities
+                damping = self.kd
+        self.model.dof_damping[6:] = damping
+        return torque
+
+    def _external_forces(self, time: float) -> np.ndarray:
+        m, d = self.model, self.data
+        applied = self._applied
+        applied[:] = 0.0
+        zero = np.zeros(3)
+        for push in self.pushes:
+            if push.active(time):
+                mujoco.mj_applyFT(m, d, push.force, zero, d.xipos[push.body], push.body, applied)
+        if time >= self.com_force_start - 1e-9 and np.any(self.com_force):
+            point = d.subtree_com[self.root_body]
+            mujoco.mj_applyFT(m, d, self.com_force, zero, point, self.root_body, applied)
+        return applied
+
+    # ------------------------------------------------------------------ measurement
+
+    def contact_forces(self) -> dict[str, np.ndarray]:
+        """Contact name -> total force the ground exerts on that foot [N], world
+        frame, at the current state."""
+        m, d = self.model, self.data
+        totals = [np.zeros(3) for _ in self.foot_geoms]
+        wrench = np.zeros(6)
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            g1, g2 = int(contact.geom1), int(contact.geom2)
+            foot, sign = self.geom_to_contact.get(g2), 1.0
+            if foot is None or not self.ground_geom[g1]:
+                foot, sign = self.geom_to_contact.get(g1), -1.0
+                if foot is None or not self.ground_geom[g2]:
+                    continue
+            mujoco.mj_contactForce(m, d, i, wrench)
+            # Contact frame rows are the axes; the force acts on geom2 along +normal.
+            totals[foot] += sign * (contact.frame.reshape(3, 3).T @ wrench[:3])
+        return dict(zip(self.robot.contact_names, totals))
+
+    def _touching(self) -> tuple[list[bool], bool]:
+        d = self.data
+        touching = [False] * len(self.foot_geoms)
+        other = False
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            g1, g2 = int(contact.geom1), int(contact.geom2)
+            for ground, body_geom in ((g1, g2), (g2, g1)):
+                if not self.ground_geom[ground] or self.ground_geom[body_geom]:
+                    continue
+                foot = self.geom_to_contact.get(body_geom)
+                if foot is None:
+                    other = True
+                else:
+                    touching[foot] = True
+        return touching, other
+
+    def _measure(self, tick: int) -> RobotState:
+        d, robot = self.data, self.robot
+        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        finite = bool(np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel)))
+        if finite:
+            q, v = robot.mujoco_to_pinocchio(qpos, qvel)
+            momentum = pin.computeCentroidalMomentum(robot.pin_model, self.pin_data, q, v)
+            centroidal = CentroidalState(self.pin_data.com[0], momentum.linear, momentum.angular)
+        else:
+            centroidal = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))
+        touching, other = self._touching()
+        positions, rotations = {}, {}
+        for name, body, offset in zip(robot.contact_names, self.contact_bodies, robot.contact_offsets):
+            rotation = d.xmat[body].reshape(3, 3).copy()
+            positions[name] = d.xpos[body] + rotation @ offset
+            rotations[name] = rotation
+        return RobotState(
+            tick=tick,
+            time=tick * self.base_dt,
+            mass=robot.mass,
+            centroidal=centroidal,
+            contact_positions=positions,
+            contact_rotations=rotations,
+            contacts_active=dict(zip(robot.contact_names, touching)),
+            qpos=qpos,
+            qvel=qvel,
+            fallen=(not finite) or (self.config.fall_on_contact and other),
+        )
+
+
+def _terrain_rng(terrain: object, rng: np.random.Generator) -> np.random.Generator:
+    """The terrain's own generator when it has a seed, else one drawn from the run's."""
+    if not hasattr(terrain, "seed"):
+        return rng  # deterministic terrain: draws nothing
+    seed = terrain.seed
+    if seed is None:
+        seed = int(rng.integers(0, 2**31 - 1))
+    return np.random.default_rng(seed)

@@ -1,0 +1,49 @@
+"""Config of the MuJoCo simulation backend (light: imports no MuJoCo)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import NonNegativeFloat, PositiveFloat
+
+from layered_locomotion.config.layer import BuildContext, LayerConfig
+from layered_locomotion.config.robot import Vector3
+
+
+class MujocoSimConfig(LayerConfig):
+    """Full rigid-body simulation of a ``robot: {kind: model}`` in MuJoCo.
+
+    One ``mj_step`` per sim period (the MuJoCo timestep is set to it). The
+    command's torques are held between controller ticks; when the command has
+    joint references and ``joint_pd`` is on, a joint-level PD around them with
+    the robot YAML's ``joint_gains`` is added at the sim rate, as motor boards do.
+
+    Attributes:
+        joint_pd: apply the joint-level PD around the command's references.
+        pd_gain_scale: multiplies the YAML gains.
+        initial_base_position: base position at reset [m]; ``None``: the robot's
+            nominal configuration (feet on the floor).
+        initial_base_rpy: base roll, pitch, yaw at reset [rad].
+        fall_on_contact: report ``fallen`` when a non-foot geom touches the ground.
+        integrator: MuJoCo integrator. The PD's damping is applied as MuJoCo
+            joint damping, integrated implicitly by both (see
+            ``MujocoSimulator.joint_torques``).
+        video_path: write an offscreen MP4 there (skipped with a warning when no
+            OpenGL platform or OpenCV is available; see docs/mujoco.md).
+        video_fps: frames per second of the video.
+    """
+
+    kind: Literal["mujoco"] = "mujoco"
+    joint_pd: bool = True
+    pd_gain_scale: NonNegativeFloat = 1.0
+    initial_base_position: Vector3 | None = None
+    initial_base_rpy: Vector3 = (0.0, 0.0, 0.0)
+    fall_on_contact: bool = True
+    integrator: Literal["euler", "implicitfast"] = "implicitfast"
+    video_path: str | None = None
+    video_fps: PositiveFloat = 30.0
+
+    def build(self, context: BuildContext):
+        from layered_locomotion.sim.mujoco_backend import MujocoSimulator
+
+        return MujocoSimulator(self, context)

@@ -1,0 +1,226 @@
+"""The simulated world: the robot's MuJoCo spec plus terrain and payload.
+
+:class:`~layered_locomotion.robots.RobotModel` keeps only its compiled
+``MjModel``, so the spec is rebuilt here from the same description with the
+same edits as the loader (contact geoms, floor, torque motors); the compiled
+scene is then checked to have the robot's coordinates and actuators. Terrain
+geoms go in a static body ``terrain`` and the payload in a child body
+``payload`` of its carrier, so the robot's joints and actuators keep their
+indices (body and geom indices may shift: look them up by name).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from layered_locomotion.config.scenario import (
+    FlatTerrain,
+    PayloadConfig,
+    PyramidStairsTerrain,
+    RandomBoxesTerrain,
+    SlopeTerrain,
+    TerrainConfig,
+)
+from layered_locomotion.exceptions import ConfigError, ModelError
+from layered_locomotion.robots import RobotModel, mujoco_scene
+from layered_locomotion.robots.sources import ModelFormat
+from layered_locomotion.robots.urdf_to_mjcf import mjspec_from_urdf
+
+TERRAIN_BODY = "terrain"
+PAYLOAD_BODY = "payload"
+_TERRAIN_RGBA = (0.55, 0.6, 0.65, 1.0)
+
+
+def robot_spec(robot: RobotModel) -> mujoco.MjSpec:
+    """A fresh, editable spec of ``robot``'s MuJoCo model (robot, floor, motors)."""
+    description, model_file = robot.description, robot.model_file
+    joint_names = list(robot.joint_names)
+    try:
+        if model_file.format is ModelFormat.URDF:
+            import pinocchio as pin
+
+            joint_order = [
+                f.name
+                for f in robot.pin_model.frames
+                if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
+            ]
+            spec = mjspec_from_urdf(
+                model_file.path,
+                joint_order=joint_order,
+                package_dirs=model_file.package_dirs,
+                root_body=model_file.root_body,
+            ).spec
+            if not model_file.keep_collision_meshes:
+                mujoco_scene.disable_robot_collisions(spec)
+        else:
+            spec = mujoco.MjSpec.from_file(str(model_file.path))
+    except ModelError:
+        raise
+    except Exception as exc:  # MuJoCo parser errors
+        raise ModelError(f"MuJoCo cannot read {model_file.path}: {exc}") from exc
+    spec.compiler.fusestatic = False
+    spec.compiler.alignfree = False
+    mujoco_scene.add_contact_geoms(spec, description.contacts, friction=description.friction)
+    mujoco_scene.ensure_floor(spec, friction=description.friction)
+    actuation = mujoco_scene.prepare_actuators(spec, joint_names, replace=description.replace_actuators)
+    limits = dict(zip(joint_names, (float(x) for x in robot.torque_limits)))
+    mujoco_scene.set_motors(spec, joint_names, limits, existing=actuation.kept)
+    return spec
+
+
+def root_body_name(robot: RobotModel) -> str:
+    """Name of the free-joint (floating base) body."""
+    model = robot.mj_model
+    for joint in range(model.njnt):
+        if model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_FREE:
+            return model.body(int(model.jnt_bodyid[joint])).name
+    raise ModelError(f"robot {robot.name!r} has no free joint")  # pragma: no cover - loader checks
+
+
+def robot_body(spec: mujoco.MjSpec, name: str, *, path: str) -> mujoco.MjsBody:
+    """The body ``name`` of the robot, or a :class:`ConfigError` at ``path`` listing the bodies."""
+    body = spec.body(name)
+    if body is None or name in ("world", TERRAIN_BODY):
+        names = sorted(b.name for b in spec.bodies if b.name and b.name not in ("world", TERRAIN_BODY))
+        raise ConfigError(f"no body named {name!r} in the robot; bodies: {names}", path=path)
+    return body
+
+
+# ---------------------------------------------------------------------- payload
+
+
+def add_payload(spec: mujoco.MjSpec, payload: PayloadConfig, *, carrier: str) -> None:
+    """Attach a non-colliding box of ``payload.mass`` to body ``carrier``."""
+    parent = robot_body(spec, carrier, path="scenario.payload.body")
+    side = 2.0 * payload.size
+    inertia = payload.mass * (2 * side**2) / 12.0  # solid cube
+    body = parent.add_body(
+        name=PAYLOAD_BODY,
+        pos=list(payload.offset),
+        mass=payload.mass,
+        inertia=[inertia] * 3,
+    )
+    body.explicitinertial = True
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[payload.size] * 3,
+        contype=0,
+        conaffinity=0,
+        group=1,
+        mass=0.0,
+        density=0.0,
+        rgba=[0.9, 0.3, 0.1, 1.0],
+    )
+
+
+# ---------------------------------------------------------------------- terrain
+
+
+def _terrain_body(spec: mujoco.MjSpec) -> mujoco.MjsBody:
+    body = spec.body(TERRAIN_BODY)
+    return body if body is not None else spec.worldbody.add_body(name=TERRAIN_BODY)
+
+
+def _add_box(body: mujoco.MjsBody, *, center, half_size, friction: float, pitch: float = 0.0) -> None:
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=list(center),
+        size=list(half_size),
+        rgba=list(_TERRAIN_RGBA),
+        friction=[friction, 0.005, 0.0001],
+        # A quaternion, not Euler angles: their unit depends on the model's compiler flags.
+        quat=[np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0],
+        density=0.0,  # static: no mass in the model totals
+    )
+
+
+def terrain_boxes(terrain: TerrainConfig, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """Boxes of a terrain as ``(centre [m], half-size [m], pitch [rad])``.
+
+    Deterministic given ``rng`` (only random boxes draw from it).
+    """
+    boxes: list[tuple[np.ndarray, np.ndarray, float]] = []
+    if isinstance(terrain, FlatTerrain):
+        return boxes
+    if isinstance(terrain, PyramidStairsTerrain):
+        cx, cy = terrain.center
+        for level in range(1, terrain.levels + 1):
+            # Level 1 is the widest; each box reaches the floor so steps are solid.
+            half = terrain.top_size / 2 + (terrain.levels - level) * terrain.go
+            height = level * terrain.rise
+            boxes.append((np.array([cx, cy, height / 2]), np.array([half, half, height / 2]), 0.0))
+        return boxes
+    if isinstance(terrain, RandomBoxesTerrain):
+        low, high = terrain.size_range
+        h_low, h_high = terrain.height_range
+        if low > high or h_low > h_high:
+            raise ConfigError("range lower bound exceeds upper bound", path="scenario.terrain")
+        placed, attempts = 0, 0
+        while placed < terrain.count and attempts < 100 * max(terrain.count, 1):
+            attempts += 1
+            centre = rng.uniform(-1.0, 1.0, size=2) * np.array(terrain.region)
+            side = rng.uniform(low, high, size=2)
+            height = rng.uniform(h_low, h_high)
+            if np.linalg.norm(centre) - np.linalg.norm(side) / 2 < terrain.clear_radius:
+                continue
+            boxes.append((np.array([*centre, height / 2]), np.array([*(side / 2), height / 2]), 0.0))
+            placed += 1
+        return boxes
+    if isinstance(terrain, SlopeTerrain):
+        angle = np.deg2rad(terrain.angle_deg)
+        thickness = 0.1
+        length = terrain.length / np.cos(angle)
+        # Top surface passes through (start_x, 0); the box hangs below it.
+        along = np.array([np.cos(angle), np.sin(angle)])
+        normal = np.array([-np.sin(angle), np.cos(angle)])
+        centre_xz = np.array([terrain.start_x, 0.0]) + along * length / 2 - normal * thickness / 2
+        boxes.append(
+            (
+                np.array([centre_xz[0], 0.0, centre_xz[1]]),
+                np.array([length / 2, terrain.width / 2, thickness / 2]),
+                -angle,  # MuJoCo's pitch about +y lowers +x for positive angles
+            )
+        )
+        return boxes
+    raise ConfigError(f"unsupported terrain {terrain!r}", path="scenario.terrain")  # pragma: no cover
+
+
+def add_terrain(spec: mujoco.MjSpec, terrain: TerrainConfig, *, rng: np.random.Generator, friction: float) -> int:
+    """Add the terrain's boxes to ``spec`` (static body ``terrain``); return how many."""
+    boxes = terrain_boxes(terrain, rng)
+    if not boxes:
+        return 0
+    body = _terrain_body(spec)
+    for centre, half, pitch in boxes:
+        _add_box(body, center=centre, half_size=half, friction=friction, pitch=pitch)
+    return len(boxes)
+
+
+def ensure_light(spec: mujoco.MjSpec) -> None:
+    """Add a directional light over the scene if the model has none (for video only)."""
+    if any(True for _ in spec.lights):
+        return
+    spec.worldbody.add_light(
+        name="scene_light",
+        pos=[0.0, 0.0, 5.0],
+        dir=[0.0, 0.3, -1.0],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.8, 0.8, 0.8],
+        castshadow=False,
+    )
+
+
+def compile_scene(spec: mujoco.MjSpec, robot: RobotModel) -> mujoco.MjModel:
+    """Compile ``spec`` and check it kept the robot's coordinates and actuators."""
+    try:
+        model = spec.compile()
+    except Exception as exc:  # MuJoCo compiler errors
+        raise ModelError(f"MuJoCo cannot compile the scene of {robot.name!r}: {exc}") from exc
+    reference = robot.mj_model
+    if (model.nq, model.nv, model.nu) != (reference.nq, reference.nv, reference.nu):
+        raise ModelError(
+            f"scene of {robot.name!r} has nq/nv/nu {(model.nq, model.nv, model.nu)}, the robot "
+            f"{(reference.nq, reference.nv, reference.nu)}"
+        )
+    return model

@@ -1,0 +1,130 @@
+"""MuJoCo backend: pushes, payload, falls, bad names, terrain, measurements."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
+from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
+
+from layered_locomotion.config.scenario import PyramidStairsTerrain, RandomBoxesTerrain
+from layered_locomotion.exceptions import ConfigError, LayeredLocomotionError
+from layered_locomotion.messages import WbcCommand
+from layered_locomotion.sim.mujoco_scene_builder import terrain_boxes
+
+pytestmark = pytest.mark.usefixtures("repo_cwd")
+
+PASSIVE = WbcCommand(tick=0)
+
+
+def hold_posture(sim) -> WbcCommand:
+    """Joint PD to the nominal posture: keeps the robot roughly standing."""
+    nominal = sim.robot.nominal_configuration()[7:]
+    return WbcCommand(tick=0, joint_positions=nominal, joint_velocities=np.zeros_like(nominal))
+
+
+def run(sim, command, ticks: int):
+    state = sim.reset()
+    for tick in range(ticks):
+        state = sim.step(command, tick=tick, time=tick * sim.base_dt)
+    return state
+
+
+def test_push_gives_the_configured_impulse_in_flight():
+    # In the air the only horizontal force is the push: Δp = F Δt exactly.
+    data = stack_dict(pushes=[{"force": [0.0, 50.0, 0.0], "start_s": 0.01, "duration_s": 0.1, "body": "base"}])
+    pushed = build_layer(data, "sim", initial_base_position=[0.0, 0.0, 3.0])
+    still = build_layer(stack_dict(), "sim", initial_base_position=[0.0, 0.0, 3.0])
+    a, b = run(pushed, PASSIVE, 200), run(still, PASSIVE, 200)
+    impulse = a.centroidal.linear_momentum - b.centroidal.linear_momentum
+    assert impulse == pytest.approx([0.0, 50.0 * 0.1, 0.0], abs=1e-3)
+    before = run(build_layer(data, "sim", initial_base_position=[0.0, 0.0, 3.0]), PASSIVE, 10)
+    assert before.centroidal.linear_momentum[1] == pytest.approx(0.0, abs=1e-9)  # not started yet
+
+
+def test_payload_is_simulated_but_unknown_to_the_measurement():
+    data = stack_dict(payload={"mass": 3.0, "offset": [0.1, 0.0, 0.05], "body": "base"})
+    sim = build_layer(data, "sim", pd_gain_scale=5.0)
+    plain = build_layer(stack_dict(), "sim", pd_gain_scale=5.0)
+    assert sim.model.body_mass.sum() == pytest.approx(plain.model.body_mass.sum() + 3.0)
+    loaded, unloaded = run(sim, hold_posture(sim), 1500), run(plain, hold_posture(plain), 1500)
+    assert loaded.mass == pytest.approx(unloaded.mass)  # the controller's model mass
+    # The extra weight pushes the robot down on its joint PD.
+    assert loaded.qpos[2] < unloaded.qpos[2] - 1e-3
+    total = sum(sim.contact_forces().values())
+    assert total[2] == pytest.approx(9.81 * sim.model.body_mass.sum(), rel=0.05)
+
+
+def test_standing_measurement():
+    sim = build_layer(stack_dict(), "sim", pd_gain_scale=5.0)  # stiff enough to stand on PD alone
+    state = run(sim, hold_posture(sim), 1500)
+    assert all(state.contacts_active.values()) and not state.fallen
+    assert state.qpos.shape == (19,) and state.qvel.shape == (18,)
+    assert state.centroidal.com_position[2] > 0.2
+    forces = sim.contact_forces()
+    assert set(forces) == {"FL", "FR", "RL", "RR"}
+    assert sum(forces.values())[2] == pytest.approx(9.81 * state.mass, rel=0.05)
+
+
+def test_fall_on_the_side_is_detected():
+    sim = build_layer(stack_dict(), "sim", initial_base_position=[0.0, 0.0, 0.3], initial_base_rpy=[1.57, 0.0, 0.0])
+    state = sim.reset()
+    for tick in range(1000):
+        state = sim.step(PASSIVE, tick=tick, time=tick * sim.base_dt)
+        if state.fallen:
+            break
+    assert state.fallen
+
+
+@pytest.mark.parametrize(
+    "scenario, path",
+    [
+        ({"pushes": [{"force": [1, 0, 0], "start_s": 0, "duration_s": 1, "body": "nobody"}]}, "scenario.pushes.0.body"),
+        ({"payload": {"mass": 1.0, "body": "nobody"}}, "scenario.payload.body"),
+    ],
+)
+def test_unknown_body_fails_clearly(scenario, path):
+    with pytest.raises(ConfigError) as error:
+        build_layer(stack_dict(**scenario), "sim")
+    assert "nobody" in str(error.value) and error.value.path == path
+    assert "base" in str(error.value)  # the valid names are listed
+
+
+def test_wrong_robot_kind_is_a_config_error():
+    data = stack_dict()
+    data["robot"] = {"kind": "floating_mass"}
+    with pytest.raises(ConfigError, match="robot kind 'model'"):
+        build_layer(data, "sim")
+
+
+def test_terrain_reproducible_from_seed():
+    boxes = lambda seed: terrain_boxes(RandomBoxesTerrain(seed=seed), np.random.default_rng(seed))
+    first, again, other = boxes(3), boxes(3), boxes(4)
+    assert len(first) == 40
+    assert all(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) for a, b in zip(first, again))
+    assert not np.allclose(first[0][0], other[0][0])
+    for centre, half, _ in first:  # the start area stays clear
+        assert np.linalg.norm(centre[:2]) - np.linalg.norm(half[:2]) >= 0.6
+    stairs = terrain_boxes(PyramidStairsTerrain(levels=3, rise=0.1), np.random.default_rng(0))
+    assert [2 * b[1][2] for b in stairs] == pytest.approx([0.1, 0.2, 0.3])
+    # Seedless terrain comes from the run's generator: same run seed, same world.
+    data = stack_dict(terrain={"kind": "random_boxes", "count": 5})
+    a, b = build_layer(data, "sim", seed=7), build_layer(data, "sim", seed=7)
+    assert np.array_equal(a.model.geom_pos, b.model.geom_pos)
+    assert not np.array_equal(a.model.geom_pos, build_layer(data, "sim", seed=8).model.geom_pos)
+
+
+@pytest.mark.parametrize("terrain", [{"kind": "slope", "angle_deg": 10.0}, {"kind": "pyramid_stairs"}])
+def test_terrain_is_ground(terrain):
+    import mujoco
+
+    sim = build_layer(stack_dict(terrain=terrain), "sim")
+    sim.reset()
+    geom = np.zeros(1, np.int32)
+    height = 2.0 - mujoco.mj_ray(sim.model, sim.data, np.array([3.0, 0.0, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
+    assert height > 0.05 and sim.ground_geom[geom[0]]
+
+
+def test_errors_are_library_errors():
+    with pytest.raises(LayeredLocomotionError):
+        build_layer({**stack_dict(), "robot": {"kind": "model", "name": "no_such_robot"}}, "sim")

@@ -1,0 +1,144 @@
+"""Whole-body QP: constraints respected, closed loop stands, fallback counted."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
+from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
+
+from layered_locomotion.centroidal.friction import cone_violation
+from layered_locomotion.exceptions import ConfigError
+from layered_locomotion.messages import MpcSolution, SolverStats
+
+pytestmark = pytest.mark.usefixtures("repo_cwd")
+
+
+def constant_mpc(state, corners, *, tick: int, force_per_corner, horizon: int = 10) -> MpcSolution:
+    """An MPC 'solution' asking the same corner force everywhere, CoM kept still."""
+    com = state.centroidal.com_position
+    return MpcSolution(
+        tick=tick,
+        knot_dt=0.05,
+        corner_forces={k: np.tile(force_per_corner, (horizon, len(c), 1)) for k, c in corners.items()},
+        contact_positions={k: np.tile(state.contact_positions[k], (horizon + 1, 1)) for k in corners},
+        footholds=dict(state.contact_positions),
+        com_position=np.tile(com, (horizon + 1, 1)),
+        com_velocity=np.zeros((horizon + 1, 3)),
+        angular_momentum=np.zeros((horizon + 1, 3)),
+        stats=SolverStats(True, "fake", 0, 0.0),
+    )
+
+
+def layers(robot: str = "aliengo", **wbc_options):
+    data = stack_dict(robot)
+    sim = build_layer(data, "sim")
+    planner = build_layer(data, "planner")
+    wbc = build_layer(data, "wbc", **wbc_options)
+    state = sim.reset()
+    planner.reset(initial_state=state)
+    wbc.reset(initial_state=state)
+    return sim, planner, wbc, state
+
+
+def weight_share(wbc) -> np.ndarray:
+    corners = sum(len(c) for c in wbc.robot.corners().values())
+    return np.array([0.0, 0.0, 9.81 * wbc.mass / corners])
+
+
+@pytest.mark.parametrize("robot", ["aliengo", "g1"])
+def test_forces_in_cones_and_torques_in_limits(robot):
+    sim, planner, wbc, state = layers(robot, torque_limit_scale=0.5)
+    plan = planner.step(state, tick=0, time=0.0)
+    # Ask for tangential forces far outside the cone: the QP must not follow.
+    wanted = weight_share(wbc) + np.array([3.0, -2.0, 0.0]) * weight_share(wbc)[2]
+    mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=wanted)
+    command = wbc.step(state, plan, mpc, tick=0, time=0.0)
+    assert wbc.last_status == "PROXQP_SOLVED" and wbc.fallback_count == 0
+    for name, forces in wbc.last_forces.items():
+        rotation = plan.contact_plan.active_phase(name, 0.0).rotation
+        for force in forces:
+            assert cone_violation(force, rotation, wbc.mu) <= 1e-6
+            assert force @ rotation[:, 2] <= wbc.config.max_normal_force + 1e-6
+    assert np.all(np.abs(command.joint_torques) <= 0.5 * wbc.robot.torque_limits + 1e-6)
+    assert command.joint_positions.shape == command.joint_velocities.shape == (wbc.nv - 6,)
+
+
+def test_standing_closed_loop_follows_mpc_normal_forces():
+    sim, planner, wbc, state = layers("aliengo")
+    plan = planner.step(state, tick=0, time=0.0)
+    start = state.qpos[2]
+    for tick in range(600):
+        if tick % 5 == 0:
+            mpc = constant_mpc(state, wbc.robot.corners(), tick=tick, force_per_corner=weight_share(wbc))
+            command = wbc.step(state, plan, mpc, tick=tick, time=tick * 1e-3)
+        state = sim.step(command, tick=tick, time=tick * 1e-3)
+    assert not state.fallen and wbc.fallback_count == 0
+    assert abs(state.qpos[2] - start) < 0.01
+    measured = sim.contact_forces()
+    for name, force in measured.items():
+        assert abs(force[2] - weight_share(wbc)[2]) < 0.1 * 9.81 * wbc.mass
+
+
+def test_infeasible_qp_falls_back_and_is_counted():
+    # No torque and no contact force can hold the pinned feet against gravity.
+    sim, planner, wbc, state = layers("aliengo", torque_limit_scale=1e-4, max_normal_force=1e-3)
+    plan = planner.step(state, tick=0, time=0.0)
+    mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=weight_share(wbc))
+    command = wbc.step(state, plan, mpc, tick=0, time=0.0)
+    assert wbc.fallback_count == 1 and wbc.last_status != "PROXQP_SOLVED"
+    # Documented fallback: gravity torques (no previous solution), PD to the nominal posture.
+    assert np.array_equal(command.joint_positions, sim.robot.nominal_configuration()[7:])
+    assert np.all(command.joint_velocities == 0.0)
+    wbc.step(state, plan, mpc, tick=5, time=0.005)
+    assert wbc.fallback_count == 2
+
+
+def test_fallbacks_reach_the_run_result():
+    from layered_locomotion.config.stack import config_from_dict
+    from layered_locomotion.scheduler.loop import build_stack
+
+    data = stack_dict("aliengo")
+    data["schedule"]["duration_s"] = 0.03
+    data["wbc"] = {"kind": "whole_body_qp", "torque_limit_scale": 1e-4, "max_normal_force": 1e-3}
+    result = build_stack(config_from_dict(data)).run()
+    assert result.fallbacks["wbc"] == result.call_counts["wbc"] > 0
+
+
+def test_needs_a_model_robot():
+    data = stack_dict()
+    data["robot"] = {"kind": "floating_mass"}
+    with pytest.raises(ConfigError, match="robot kind 'model'"):
+        build_layer(data, "wbc")
+
+
+def test_bad_force_bounds_rejected():
+    from layered_locomotion.config.stack import config_from_dict
+
+    data = stack_dict()
+    data["wbc"] = {"kind": "whole_body_qp", "min_normal_force": 10.0, "max_normal_force": 1.0}
+    with pytest.raises(ConfigError, match="min_normal_force"):
+        config_from_dict(data)
+
+
+def test_configs_stay_light():
+    code = (
+        "import sys; from layered_locomotion.config import load_config;"
+        "c = load_config('configs/ergocub_stand.yaml'); c.robot.name;"
+        "print(sorted(m for m in ('mujoco', 'pinocchio', 'proxsuite', 'casadi') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_model_robot_exposes_mass_friction_corners():
+    from layered_locomotion.config.robot import ModelRobot, robot_corners
+
+    robot = ModelRobot(name="aliengo")
+    assert robot.mass == pytest.approx(24.638, abs=1e-3)
+    assert robot.friction == 0.6
+    assert set(robot_corners(robot)) == {"FL", "FR", "RL", "RR"}
+    assert robot.robot_model() is ModelRobot(name="aliengo").robot_model()  # cached
