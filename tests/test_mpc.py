@@ -120,28 +120,29 @@ def test_real_solver_failure_returns_shifted_previous_solution(walking):
     mpc = build("nominal")
     mpc.reset(initial_state=state)
     good = mpc.step(state, plan, tick=state.tick, time=time)
-    # The stance foot measured 1 m away from its foothold with a ±5 cm box: infeasible.
-    moved = dict(state.contact_positions)
-    moved["right_foot"] = moved["right_foot"] + np.array([1.0, 0.0, 0.0])
-    bad_state = replace(state, contact_positions=moved, tick=state.tick + 100, time=time + 0.1)
+    # A corrupted measurement (NaN angular momentum): IPOPT reports an invalid number.
+    bad_state = replace(state, centroidal=glitched(state.centroidal), tick=state.tick + 100, time=time + 0.1)
     fallback = mpc.step(bad_state, plan, tick=bad_state.tick, time=bad_state.time)
     assert fallback.fallback and not fallback.stats.success
+    assert "Invalid_Number" in fallback.stats.status
     assert mpc.fallback_count == 1
     np.testing.assert_array_equal(fallback.corner_forces["right_foot"][0], good.corner_forces["right_foot"][1])
     np.testing.assert_array_equal(fallback.com_position[:-1], good.com_position[1:])
 
 
+def glitched(centroidal: CentroidalState) -> CentroidalState:
+    return replace(centroidal, angular_momentum=np.array([np.nan, 0.0, 0.0]))
+
+
 class GlitchingSim(CentroidalSimulator):
-    """Reports the right foot 1 m off at the given measurement ticks."""
+    """Reports a corrupted angular momentum at the given measurement ticks."""
 
     glitch_ticks = {300, 400}
 
     def _measure(self, tick):
         state = super()._measure(tick)
         if tick in self.glitch_ticks:
-            moved = dict(state.contact_positions)
-            moved["right_foot"] = moved["right_foot"] + np.array([1.0, 0.0, 0.0])
-            state = replace(state, contact_positions=moved)
+            state = replace(state, centroidal=glitched(state.centroidal))
         return state
 
 

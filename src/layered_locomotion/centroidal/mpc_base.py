@@ -118,6 +118,10 @@ class OcpMpc(CentroidalMpc):
             values[f"nominal/{name}"] = np.array([p.position for p in phases]).T
             values[f"rotation/{name}"] = np.array([p.rotation.ravel(order="F") for p in phases]).T
             values[f"active/{name}"] = active[name][None, :]
+            current = contact_plan.active_phase(name, time)
+            values[f"landed/{name}"] = np.array(
+                [[float(a > 0.5 and p is not current) for a, p in zip(active[name], phases)]]
+            )
             share = np.divide(active[name][: self.horizon], n_active, out=np.zeros(self.horizon), where=n_active > 0)
             values[f"weight_share/{name}"] = share[None, :]
         return values, reference

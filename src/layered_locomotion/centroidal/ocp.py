@@ -121,6 +121,7 @@ class CentroidalOcp:
         self.rotation: dict[str, casadi.SX] = {}
         self.active: dict[str, casadi.SX] = {}
         self.weight_share: dict[str, casadi.SX] = {}
+        self.landed: dict[str, casadi.SX] = {}  # 1 where on the ground in a future placement
         for contact in contacts:
             name = contact.name
             self.position0[name] = b.parameter(f"position0/{name}", 3)
@@ -128,6 +129,7 @@ class CentroidalOcp:
             self.rotation[name] = b.parameter(f"rotation/{name}", 9, n + 1)
             self.active[name] = b.parameter(f"active/{name}", 1, n + 1)
             self.weight_share[name] = b.parameter(f"weight_share/{name}", 1, n)
+            self.landed[name] = b.parameter(f"landed/{name}", 1, n + 1)
 
         self._dynamics()
         self._friction_cones(friction)
@@ -197,8 +199,10 @@ class CentroidalOcp:
                     self.builder.constrain(casadi.mtimes(rotated, force[:, k]), upper=0.0)
 
     def _contact_box(self, lower: np.ndarray, upper: np.ndarray) -> None:
-        # Only where the contact is on the ground: a swinging foot may be far
-        # from its next foothold. Inactive knots get an unbounded (big) box.
+        # Only on future placements: a swinging foot may be far from its next
+        # foothold, and a foot already on the ground cannot move (its measured
+        # position may differ slightly from the plan, e.g. sunk into a soft
+        # floor). Other knots get an unbounded (big) box.
         big = 1e3
         for contact in self.contacts:
             name = contact.name
@@ -206,7 +210,7 @@ class CentroidalOcp:
                 error = casadi.mtimes(
                     self.rotation_at(name, k).T, self.positions[name][:, k] - self.nominal[name][:, k]
                 )
-                relax = (1 - self.active[name][0, k]) * big
+                relax = (1 - self.landed[name][0, k]) * big
                 self.builder.constrain(error - casadi.DM(lower) + relax, lower=0.0)
                 self.builder.constrain(error - casadi.DM(upper) - relax, upper=0.0)
 
