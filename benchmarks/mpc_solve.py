@@ -17,24 +17,20 @@ import numpy as np
 
 from layered_locomotion.experiments.common import run_config_dict
 from layered_locomotion.experiments.fig1 import CASES, base_config
+from layered_locomotion.scheduler.recorder import Recorder
 
 
-class TimingRecorder:
-    """Keeps the solver statistics of every MPC solution the loop produced."""
+class TimingRecorder(Recorder):
+    """Also keeps the solver statistics of every MPC solution the loop produced."""
 
-    def __init__(self) -> None:
-        from layered_locomotion.scheduler.recorder import Recorder
-
-        self.inner = Recorder()
+    def __init__(self, *, base_dt: float) -> None:
+        super().__init__(base_dt=base_dt)
         self.stats = {}
 
-    def record(self, state, plan, mpc):
-        self.inner.record(state, plan, mpc)
+    def record(self, state, plan, mpc, command=None):
+        super().record(state, plan, mpc, command)
         if mpc is not None and not mpc.fallback:
             self.stats[mpc.tick] = mpc.stats
-
-    def arrays(self):
-        return self.inner.arrays()
 
 
 def measure(variant: str, case: str, seconds: float, overrides: list[str]) -> dict:
@@ -44,7 +40,7 @@ def measure(variant: str, case: str, seconds: float, overrides: list[str]) -> di
     horizon, knot_dt = CASES[case]
     data = apply_overrides(base_config(variant, horizon, knot_dt), [f"schedule.duration_s={seconds}", *overrides])
     stack = build_stack(config_from_dict(data))
-    recorder = TimingRecorder()
+    recorder = TimingRecorder(base_dt=stack.schedule.base_dt)
     result = stack.run(recorder=recorder)
     times = np.array([s.solve_time_s for s in recorder.stats.values()]) * 1e3
     iterations = np.array([s.iterations for s in recorder.stats.values()])

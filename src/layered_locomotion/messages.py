@@ -9,6 +9,7 @@ consumer can tell how old it is.
 from __future__ import annotations
 
 import bisect
+from fractions import Fraction
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping, Sequence
@@ -167,6 +168,8 @@ class RobotState:
         qpos, qvel: full generalised coordinates in the simulator's convention
             (``None`` for the reduced centroidal simulator).
         fallen: a non-foot body touched the ground.
+        contact_forces: contact name -> total force the ground exerts on the
+            contact [N], world frame, when the backend measures it.
     """
 
     tick: int
@@ -179,6 +182,7 @@ class RobotState:
     qpos: np.ndarray | None = None
     qvel: np.ndarray | None = None
     fallen: bool = False
+    contact_forces: Mapping[str, np.ndarray] | None = None
 
     @property
     def com_velocity(self) -> np.ndarray:
@@ -299,6 +303,23 @@ class MpcSolution:
     stats: SolverStats
     fallback: bool = False
     diagnostics: Mapping[str, object] = field(default_factory=dict)
+
+    @property
+    def horizon(self) -> int:
+        """Number of force knots N."""
+        return next(iter(self.corner_forces.values())).shape[0]
+
+    def knot_in_effect(self, *, tick: int, base_dt: float) -> int:
+        """Index of the knot whose force applies at ``tick``: the whole knots
+        elapsed since the solution's tick (computed exactly), capped at the last.
+
+        Args:
+            tick: current scheduler tick.
+            base_dt: scheduler base period [s].
+        """
+        elapsed = Fraction(tick - self.tick) * Fraction(str(base_dt))
+        index = int(elapsed / Fraction(str(self.knot_dt)))
+        return min(max(index, 0), self.horizon - 1)
 
     def total_force(self, knot: int = 0) -> np.ndarray:
         """Sum of all corner forces at ``knot`` [N]."""

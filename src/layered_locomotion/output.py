@@ -3,7 +3,12 @@
 Time-series format (``timeseries.npz``, and ``timeseries.csv`` with one column
 per component): every :class:`~layered_locomotion.scheduler.recorder.Recorder`
 column, first axis time; vector columns are flattened in the CSV as
-``name[0]``, ``name[1]``, ...
+``name[0]``, ``name[1]``, ... In the npz, ``/`` in names becomes ``__``.
+``solve_times.npz`` holds each layer's step durations [s] in call order.
+
+Plots: ``com.png`` (CoM against its reference, angular momentum),
+``forces.png`` (per contact: measured ground force against the MPC's, when the
+backend measures forces), ``torques.png`` (joint torques, when commanded).
 """
 
 from __future__ import annotations
@@ -62,10 +67,61 @@ def plot_run(path: Path, log: dict[str, np.ndarray], *, mass: float | None = Non
     plt.close(figure)
 
 
+def plot_forces(path: Path, log: dict[str, np.ndarray]) -> bool:
+    """Measured against desired contact forces; False if nothing was measured."""
+    names = [key.split("/", 1)[1] for key in log if key.startswith("force/")]
+    names = [n for n in names if np.isfinite(log[f"force/{n}"]).any()]
+    if not names:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    time = log["time"]
+    figure, axes = plt.subplots(len(names), 2, figsize=(11, 2.2 * len(names)), sharex=True, squeeze=False)
+    for row, name in enumerate(names):
+        measured, desired = log[f"force/{name}"], log[f"force_desired/{name}"]
+        axes[row, 0].plot(time, measured[:, 2], label="measured")
+        axes[row, 0].plot(time, desired[:, 2], "--", label="MPC")
+        axes[row, 0].set_ylabel(f"{name} fz [N]")
+        axes[row, 1].plot(time, np.linalg.norm(measured[:, :2], axis=1), label="measured")
+        axes[row, 1].plot(time, np.linalg.norm(desired[:, :2], axis=1), "--", label="MPC")
+        axes[row, 1].set_ylabel(f"{name} |f_xy| [N]")
+    axes[0, 0].legend(fontsize=8)
+    for axis in axes[-1]:
+        axis.set_xlabel("time [s]")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+    return True
+
+
+def plot_torques(path: Path, log: dict[str, np.ndarray]) -> bool:
+    if "joint_torques" not in log:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(10, 4))
+    axis.plot(log["time"], log["joint_torques"], lw=0.8)
+    axis.set_xlabel("time [s]")
+    axis.set_ylabel("joint torques [N m]")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+    return True
+
+
 def write_run(out_dir: Path, result: RunResult, summary: dict[str, Any], *, plots: bool = True, mass: float | None = None) -> None:
     """Write everything a run produced into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     write_timeseries(out_dir, result.log)
+    np.savez_compressed(out_dir / "solve_times.npz", **{k: np.asarray(v) for k, v in result.solve_times_s.items()})
     if plots and len(result.log.get("time", ())) > 1:
         plot_run(out_dir / "com.png", result.log, mass=mass)
+        plot_forces(out_dir / "forces.png", result.log)
+        plot_torques(out_dir / "torques.png", result.log)

@@ -84,6 +84,7 @@ class NlpBuilder:
             n_p=self._n_p,
             lbg=lbg,
             ubg=ubg,
+            problem=problem,
         )
 
 
@@ -113,8 +114,10 @@ class CompiledNlp:
         n_p: int,
         lbg: np.ndarray,
         ubg: np.ndarray,
+        problem: dict[str, Any] | None = None,
     ) -> None:
         self.name = name
+        self.problem = problem
         self.function = function
         self.variables = variables
         self.parameters = parameters

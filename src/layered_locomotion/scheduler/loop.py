@@ -131,7 +131,7 @@ class Stack:
         """Run the whole schedule and return the result; never raises for a
         solver failure or a fall (they are reported in the result)."""
         schedule = self.schedule
-        recorder = recorder or Recorder()
+        recorder = recorder or Recorder(base_dt=schedule.base_dt)
         delays = schedule.delay_ticks
         plan_hold: Hold = Hold(delays.planner)
         mpc_hold: Hold = Hold(delays.mpc)
@@ -157,7 +157,7 @@ class Stack:
             state: RobotState = self.sim.reset(plan=self.planner.initial_plan())
             for layer in (self.planner, self.mpc, self.wbc):
                 layer.reset(initial_state=state)
-            recorder.record(state, plan_hold.value, mpc_hold.value)
+            recorder.record(state, plan_hold.value, mpc_hold.value, None)
             for tick in range(n_ticks):
                 now = schedule.time_of(tick)
                 for hold in (plan_hold, mpc_hold, wbc_hold):
@@ -194,7 +194,7 @@ class Stack:
                 if tick % self.periods["sim"] == 0:
                     command = wbc_hold.value or WbcCommand(tick=tick)
                     state = timed("sim", lambda: self.sim.step(command, tick=tick, time=now))
-                    recorder.record(state, plan_hold.value, mpc_hold.value)
+                    recorder.record(state, plan_hold.value, mpc_hold.value, command)
                     if state.fallen:
                         fell = True
                         if stop_on_fall:

@@ -60,6 +60,7 @@ class CentroidalSimulator(SimulationBackend):
         self.initial_height = float(self.com[2])
         self.linear_momentum = np.zeros(3)
         self.angular_momentum = np.zeros(3)
+        self.applied = {name: np.zeros(3) for name in self.corners}
         return self._measure(0)
 
     def step(self, command: WbcCommand, *, tick: int, time: float) -> RobotState:
@@ -71,12 +72,14 @@ class CentroidalSimulator(SimulationBackend):
                 self.active[name] = bool(active)
         contact_force = np.zeros(3)
         moment = np.zeros(3)  # Σ p_i × f_i
+        self.applied = {name: np.zeros(3) for name in self.corners}
         if command.corner_forces is not None:
             for name, forces in command.corner_forces.items():
                 if not self.active.get(name, False):
                     continue
                 points = self.positions[name] + self.corners[name] @ self.rotations[name].T
-                contact_force += forces.sum(axis=0)
+                self.applied[name] = forces.sum(axis=0)
+                contact_force += self.applied[name]
                 moment += np.cross(points, forces).sum(axis=0)
         total = contact_force + self.mass * GRAVITY
         if time >= self.external_force_start:
@@ -106,4 +109,5 @@ class CentroidalSimulator(SimulationBackend):
             contact_rotations={k: v.copy() for k, v in self.rotations.items()},
             contacts_active=dict(self.active),
             fallen=bool(fallen),
+            contact_forces={k: v.copy() for k, v in self.applied.items()},
         )

@@ -250,6 +250,7 @@ class MujocoSimulator(SimulationBackend):
             qpos=qpos,
             qvel=qvel,
             fallen=(not finite) or (self.config.fall_on_contact and other),
+            contact_forces=self.contact_forces(),
         )
 
 

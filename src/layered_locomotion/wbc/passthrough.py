@@ -2,20 +2,9 @@
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.interfaces.wbc import WholeBodyController
 from layered_locomotion.messages import MpcSolution, PlannerOutput, RobotState, WbcCommand
-
-
-def knot_in_effect(mpc: MpcSolution, *, tick: int, base_dt: float) -> int:
-    """Index of the MPC knot whose force applies at ``tick``: the number of whole
-    knots elapsed since the solution's tick (exact), capped at the last knot."""
-    elapsed = Fraction(tick - mpc.tick) * Fraction(str(base_dt))
-    index = int(elapsed / Fraction(str(mpc.knot_dt)))
-    horizon = next(iter(mpc.corner_forces.values())).shape[0]
-    return min(max(index, 0), horizon - 1)
 
 
 class PassthroughWbc(WholeBodyController):
@@ -28,7 +17,7 @@ class PassthroughWbc(WholeBodyController):
     def step(
         self, state: RobotState, plan: PlannerOutput, mpc: MpcSolution, *, tick: int, time: float
     ) -> WbcCommand:
-        knot = knot_in_effect(mpc, tick=tick, base_dt=self.base_dt)
+        knot = mpc.knot_in_effect(tick=tick, base_dt=self.base_dt)
         return WbcCommand(
             tick=tick,
             corner_forces={name: forces[knot] for name, forces in mpc.corner_forces.items()},

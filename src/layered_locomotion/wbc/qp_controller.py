@@ -39,7 +39,6 @@ from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.wbc import WholeBodyController
 from layered_locomotion.messages import GRAVITY, MpcSolution, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.planning.stand_planner import yaw_only
-from layered_locomotion.wbc.passthrough import knot_in_effect
 from layered_locomotion.wbc.qp_config import WholeBodyQpConfig
 from layered_locomotion.wbc.qp_model import RobotTerms, RobotTermsBuilder
 from layered_locomotion.wbc.qp_tasks import (
@@ -240,7 +239,7 @@ class WholeBodyQp(WholeBodyController):
 
     def _set_references(self, terms: RobotTerms, plan: PlannerOutput, mpc: MpcSolution, *, stance, tick: int, time: float) -> None:
         gains = self.config.gains
-        knot = knot_in_effect(mpc, tick=tick, base_dt=self.base_dt)
+        knot = mpc.knot_in_effect(tick=tick, base_dt=self.base_dt)
         targets = {}
         for name in stance:
             count = self.corner_counts[name]
