@@ -8,7 +8,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from layered_locomotion.exceptions import LayeredLocomotionError
+from layered_locomotion.exceptions import ConfigError, LayeredLocomotionError
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -46,6 +46,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from layered_locomotion.scheduler import build_stack
 
     config = load_config(args.config, overrides=args.set)
+    if args.video:
+        if "video_path" not in type(config.sim).model_fields:
+            raise ConfigError(f"sim kind {config.sim.kind!r} does not record video", path="sim.kind")
+        config = load_config(args.config, overrides=[*args.set, f"sim.video_path={args.video}"])
     out_dir = Path(args.out) if args.out else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -89,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="directory for summary.json, the time series and plots")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--video", metavar="PATH.mp4", help="offscreen video (MuJoCo; skipped with a warning without GL)")
     run.set_defaults(handler=_cmd_run)
 
     validate = commands.add_parser("validate", help="check a stack config without running it")
