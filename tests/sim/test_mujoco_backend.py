@@ -7,10 +7,10 @@ import pytest
 from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
 from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
 
-from layered_locomotion.config.scenario import PyramidStairsTerrain, RandomBoxesTerrain
+from layered_locomotion.config.scenario import PyramidStairsTerrain, RandomBoxesTerrain, SlopeTerrain
 from layered_locomotion.exceptions import ConfigError, LayeredLocomotionError
 from layered_locomotion.messages import WbcCommand
-from layered_locomotion.sim.mujoco_scene_builder import terrain_boxes
+from layered_locomotion.terrain import TerrainHeight, terrain_boxes
 
 pytestmark = pytest.mark.usefixtures("repo_cwd")
 
@@ -128,3 +128,14 @@ def test_terrain_is_ground(terrain):
 def test_errors_are_library_errors():
     with pytest.raises(LayeredLocomotionError):
         build_layer({**stack_dict(), "robot": {"kind": "model", "name": "no_such_robot"}}, "sim")
+
+
+def test_terrain_height_matches_the_boxes():
+    stairs = TerrainHeight(terrain_boxes(PyramidStairsTerrain(levels=3, rise=0.1, go=0.5, top_size=1.0, center=(3.0, 0.0)), np.random.default_rng(0)))
+    assert stairs(0.0, 0.0) == 0.0
+    assert stairs(3.0, 0.0) == pytest.approx(0.3)  # top
+    assert stairs(3.0 - 0.5 - 0.25, 0.0) == pytest.approx(0.2)  # second step
+    assert stairs(3.0 - 1.0 - 0.25, 0.0) == pytest.approx(0.1)  # first step
+    slope = TerrainHeight(terrain_boxes(SlopeTerrain(angle_deg=10.0, start_x=1.0, length=4.0), np.random.default_rng(0)))
+    assert slope(0.5, 0.0) == 0.0
+    assert slope(3.0, 0.0) == pytest.approx(2.0 * np.tan(np.deg2rad(10.0)), abs=1e-9)

@@ -25,6 +25,7 @@ from layered_locomotion.interfaces.sim import SimulationBackend
 from layered_locomotion.messages import CentroidalState, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.sim import mujoco_scene_builder as scene
 from layered_locomotion.sim.mujoco_config import MujocoSimConfig
+from layered_locomotion.terrain import terrain_rng
 
 
 def _rpy_to_wxyz(rpy: tuple[float, float, float]) -> np.ndarray:
@@ -67,7 +68,7 @@ class MujocoSimulator(SimulationBackend):
         for index, push in enumerate(scenario.pushes):
             scene.robot_body(spec, push.body or root, path=f"scenario.pushes.{index}.body")
         scene.ensure_light(spec)
-        scene.add_terrain(spec, scenario.terrain, rng=_terrain_rng(scenario.terrain, context.rng), friction=robot.friction)
+        scene.add_terrain(spec, scenario.terrain, rng=terrain_rng(scenario.terrain, context.rng), friction=robot.friction)
         self.model = scene.compile_scene(spec, robot)
         self.model.opt.timestep = context.layer_dt
         self.model.opt.integrator = (
@@ -253,12 +254,3 @@ class MujocoSimulator(SimulationBackend):
             contact_forces=self.contact_forces(),
         )
 
-
-def _terrain_rng(terrain: object, rng: np.random.Generator) -> np.random.Generator:
-    """The terrain's own generator when it has a seed, else one drawn from the run's."""
-    if not hasattr(terrain, "seed"):
-        return rng  # deterministic terrain: draws nothing
-    seed = terrain.seed
-    if seed is None:
-        seed = int(rng.integers(0, 2**31 - 1))
-    return np.random.default_rng(seed)

@@ -14,15 +14,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from layered_locomotion.config.scenario import (
-    FlatTerrain,
-    PayloadConfig,
-    PyramidStairsTerrain,
-    RandomBoxesTerrain,
-    SlopeTerrain,
-    TerrainConfig,
-)
+from layered_locomotion.config.scenario import PayloadConfig, TerrainConfig
 from layered_locomotion.exceptions import ConfigError, ModelError
+from layered_locomotion.terrain import terrain_boxes
 from layered_locomotion.robots import RobotModel, mujoco_scene
 from layered_locomotion.robots.sources import ModelFormat
 from layered_locomotion.robots.urdf_to_mjcf import mjspec_from_urdf
@@ -133,57 +127,6 @@ def _add_box(body: mujoco.MjsBody, *, center, half_size, friction: float, pitch:
         quat=[np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0],
         density=0.0,  # static: no mass in the model totals
     )
-
-
-def terrain_boxes(terrain: TerrainConfig, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """Boxes of a terrain as ``(centre [m], half-size [m], pitch [rad])``.
-
-    Deterministic given ``rng`` (only random boxes draw from it).
-    """
-    boxes: list[tuple[np.ndarray, np.ndarray, float]] = []
-    if isinstance(terrain, FlatTerrain):
-        return boxes
-    if isinstance(terrain, PyramidStairsTerrain):
-        cx, cy = terrain.center
-        for level in range(1, terrain.levels + 1):
-            # Level 1 is the widest; each box reaches the floor so steps are solid.
-            half = terrain.top_size / 2 + (terrain.levels - level) * terrain.go
-            height = level * terrain.rise
-            boxes.append((np.array([cx, cy, height / 2]), np.array([half, half, height / 2]), 0.0))
-        return boxes
-    if isinstance(terrain, RandomBoxesTerrain):
-        low, high = terrain.size_range
-        h_low, h_high = terrain.height_range
-        if low > high or h_low > h_high:
-            raise ConfigError("range lower bound exceeds upper bound", path="scenario.terrain")
-        placed, attempts = 0, 0
-        while placed < terrain.count and attempts < 100 * max(terrain.count, 1):
-            attempts += 1
-            centre = rng.uniform(-1.0, 1.0, size=2) * np.array(terrain.region)
-            side = rng.uniform(low, high, size=2)
-            height = rng.uniform(h_low, h_high)
-            if np.linalg.norm(centre) - np.linalg.norm(side) / 2 < terrain.clear_radius:
-                continue
-            boxes.append((np.array([*centre, height / 2]), np.array([*(side / 2), height / 2]), 0.0))
-            placed += 1
-        return boxes
-    if isinstance(terrain, SlopeTerrain):
-        angle = np.deg2rad(terrain.angle_deg)
-        thickness = 0.1
-        length = terrain.length / np.cos(angle)
-        # Top surface passes through (start_x, 0); the box hangs below it.
-        along = np.array([np.cos(angle), np.sin(angle)])
-        normal = np.array([-np.sin(angle), np.cos(angle)])
-        centre_xz = np.array([terrain.start_x, 0.0]) + along * length / 2 - normal * thickness / 2
-        boxes.append(
-            (
-                np.array([centre_xz[0], 0.0, centre_xz[1]]),
-                np.array([length / 2, terrain.width / 2, thickness / 2]),
-                -angle,  # MuJoCo's pitch about +y lowers +x for positive angles
-            )
-        )
-        return boxes
-    raise ConfigError(f"unsupported terrain {terrain!r}", path="scenario.terrain")  # pragma: no cover
 
 
 def add_terrain(spec: mujoco.MjSpec, terrain: TerrainConfig, *, rng: np.random.Generator, friction: float) -> int:
