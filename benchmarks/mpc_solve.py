@@ -15,7 +15,6 @@ import platform
 
 import numpy as np
 
-from layered_locomotion.experiments.common import run_config_dict
 from layered_locomotion.experiments.fig1 import CASES, base_config
 from layered_locomotion.scheduler.recorder import Recorder
 

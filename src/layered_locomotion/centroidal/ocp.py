@@ -92,7 +92,7 @@ class CentroidalOcp:
         self.contacts = contacts
         self.horizon = horizon
         self.knot_dt = knot_dt
-        n, dt = horizon, knot_dt
+        n = horizon
         b = builder
 
         self.com = b.variable("com", 3, n + 1)
