@@ -142,3 +142,18 @@ def test_runs_are_deterministic():
     assert a.keys() == b.keys()
     for key in a:
         np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_unexpected_exception_is_reported_with_the_recorded_log():
+    stack, log = make_stack({"base_rate_hz": 1000, "rates": RATES, "duration_s": 0.1})
+
+    def broken(state, plan, mpc, *, tick, time):
+        if tick == 50:
+            raise ZeroDivisionError("bug in a plugin")
+        return FakeWbc.step(stack.wbc, state, plan, mpc, tick=tick, time=time)
+
+    stack.wbc.step = broken
+    result = stack.run()
+    assert not result.success and not result.completed
+    assert "ZeroDivisionError" in result.error and "bug in a plugin" in result.error
+    assert result.ticks_run == 50 and len(result.log["time"]) == 51

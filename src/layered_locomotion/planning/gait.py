@@ -83,6 +83,6 @@ class PeriodicGait:
             cycle += 1
             if touchdown > end:
                 return intervals
-            if lift_off < begin or lift_off <= t0:
+            if lift_off <= begin or lift_off <= t0:  # [touchdown, lift_off) is closed-open
                 continue
             intervals.append((-math.inf if touchdown <= t0 else touchdown, lift_off))

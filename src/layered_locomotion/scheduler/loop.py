@@ -12,12 +12,16 @@ Rules (checked by tests):
   and never fed back into control;
 * a :class:`~layered_locomotion.exceptions.SolverError` escaping a layer does
   not crash the loop: the held output stays in use (zero-order hold), the event
-  is counted in ``RunResult.fallbacks`` and the run goes on.
+  is counted in ``RunResult.fallbacks`` and the run goes on;
+* any other exception stops the run, but :meth:`Stack.run` still returns a
+  result with what was recorded and ``error`` naming the exception and where
+  it was raised.
 """
 
 from __future__ import annotations
 
 import time as wall
+import traceback
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -210,6 +214,9 @@ class Stack:
                 tick = n_ticks
         except LayeredLocomotionError as failure:
             error = f"{type(failure).__name__}: {failure}"
+        except Exception as failure:  # a bug in a layer: report it, keep what was recorded
+            where = traceback.extract_tb(failure.__traceback__)[-1]
+            error = f"unexpected {type(failure).__name__} at {where.filename}:{where.lineno}: {failure}"
         finally:
             self.sim.close()
         fallbacks["wbc"] += getattr(self.wbc, "fallback_count", 0)
