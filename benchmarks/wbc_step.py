@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 
-from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.stack import config_from_dict
 from layered_locomotion.messages import MpcSolution, SolverStats
+from layered_locomotion.scheduler import build_layer
 
 
 def build(robot: str):
@@ -40,17 +40,7 @@ def build(robot: str):
     }
     config = config_from_dict(data)
 
-    def make(layer):
-        context = BuildContext(
-            robot=config.robot,
-            scenario=config.scenario,
-            base_dt=config.schedule.base_dt,
-            period_ticks=config.schedule.period_ticks(layer),
-            rng=np.random.default_rng(0),
-        )
-        return getattr(config, layer).build(context)
-
-    return make("planner"), make("wbc"), make("sim")
+    return tuple(build_layer(config, layer, rng=np.random.default_rng(0)) for layer in ("planner", "wbc", "sim"))
 
 
 def constant_mpc(state, wbc, tick: int) -> MpcSolution:
@@ -176,7 +166,7 @@ def main() -> int:
     plan = planner.step(state, tick=0, time=0.0)
     ratio = sim.period_ticks and wbc.dt / sim.model.opt.timestep
     ratio = int(round(ratio))
-    ours, model_update, states = [], [], []
+    ours, model_update, states, iterations = [], [], [], []
     settle_ticks = int(args.settle / wbc.dt)
     command = None
     for k in range(settle_ticks + args.steps):
@@ -188,6 +178,7 @@ def main() -> int:
         elapsed = time.perf_counter() - began
         if k >= settle_ticks:
             ours.append(elapsed)
+            iterations.append(wbc.last_iterations)
             states.append(state)
             q, v = wbc.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
             began = time.perf_counter()
@@ -200,6 +191,7 @@ def main() -> int:
         "qp_variables": int(wbc.nv + 3 * sum(len(c) for c in wbc.robot.corners().values())),
         "whole_body_qp": stats_us(ours),
         "model_update_only": stats_us(model_update),
+        "proxqp_iterations_median": float(np.median(iterations)),
         "fallbacks": wbc.fallback_count,
         "fell": bool(state.fallen),
     }

@@ -142,3 +142,123 @@ def test_model_robot_exposes_mass_friction_corners():
     assert robot.friction == 0.6
     assert set(robot_corners(robot)) == {"FL", "FR", "RL", "RR"}
     assert robot.robot_model() is ModelRobot(name="aliengo").robot_model()  # cached
+
+
+# ---------------------------------------------------------------- fast assembly
+
+
+def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    import pinocchio as pin
+
+    return pin.exp3(np.asarray(axis, float) / np.linalg.norm(axis) * angle)
+
+
+def _stepped(robot: str, **wbc_options):
+    """A controller after one step, and the terms of its state."""
+    sim, planner, wbc, state = layers(robot, **wbc_options)
+    plan = planner.step(state, tick=0, time=0.0)
+    mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=weight_share(wbc))
+    wbc.step(state, plan, mpc, tick=0, time=0.0)
+    q, v = wbc.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
+    v = v + np.random.default_rng(0).normal(scale=0.2, size=v.size)  # nonzero drifts and velocities
+    return wbc, plan, wbc.terms_builder.compute(q, v)
+
+
+@pytest.mark.parametrize("robot", ["aliengo", "ergocub"])
+def test_fast_cost_assembly_equals_the_sum_of_tasks(robot):
+    from layered_locomotion.messages import ContactPhase
+    from layered_locomotion.wbc.qp_tasks import Task
+
+    wbc, plan, terms = _stepped(robot, weights={"force_tangential": 2e-3})
+    stance = tuple(wbc.robot.contact_names[:-1])  # one foot swinging
+    qp = wbc._stance_qp(stance)
+    # Tilted planned contact frames (rebuilds the fixed parts), a swing target.
+    phases = tuple(
+        ContactPhase(0.0, 1.0, np.zeros(3), _rotation_about([1.0, 0.5 * i, 0.2], 0.1 + 0.05 * i))
+        for i in range(len(stance))
+    )
+    qp.set_contact_frames(phases, wbc.force_task, wbc.fixed_tasks)
+    rng = np.random.default_rng(1)
+    wbc.force_task.targets = rng.normal(scale=50.0, size=(len(wbc.force_task.rotations), 3))
+    wbc.swing_task.targets = {wbc.robot.contact_names[-1]: tuple(rng.normal(size=(3, 3)))}
+    wbc._fill_cost(terms, qp)
+    hessian, gradient = np.zeros_like(qp.problem.hessian), np.zeros_like(qp.problem.gradient)
+    for task in wbc.tasks:
+        Task.add_to(task, hessian, gradient, terms, qp.layout)  # the definition: w AᵀA, −w Aᵀb
+    scale = np.abs(hessian).max()
+    assert np.allclose(qp.problem.hessian, hessian, rtol=0.0, atol=1e-12 * scale)
+    assert np.allclose(qp.problem.gradient, gradient, rtol=0.0, atol=1e-12 * np.abs(gradient).max())
+    # The friction rows follow the tilted frames: pyramid facets and normal of each corner.
+    from layered_locomotion.centroidal.friction import linearized_cone
+
+    nv = wbc.nv
+    for k, rotation in enumerate(wbc.force_task.rotations):
+        block = qp.problem.in_matrix[5 * k : 5 * k + 5, nv + 3 * k : nv + 3 * k + 3]
+        assert np.allclose(block[:4], linearized_cone(wbc.mu)[:4] @ rotation.T)
+        assert np.allclose(block[4], rotation[:, 2])
+
+
+@pytest.mark.parametrize("robot", ["aliengo", "ergocub"])
+def test_solution_satisfies_the_dynamics_and_holds_the_contacts(robot):
+    sim, planner, wbc, state = layers(robot)
+    plan = planner.step(state, tick=0, time=0.0)
+    mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=weight_share(wbc))
+    command = wbc.step(state, plan, mpc, tick=0, time=0.0)
+    q, v = wbc.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
+    terms = wbc.terms_builder.compute(q, v)
+    generalized = terms.mass_matrix @ wbc.last_accelerations + terms.bias
+    for name, forces in wbc.last_forces.items():
+        generalized -= terms.contact(name).corner_jacobians.reshape(-1, wbc.nv).T @ forces.ravel()
+    assert np.allclose(generalized[:6], 0.0, atol=1e-5)  # unactuated base
+    assert np.allclose(generalized[6:], command.joint_torques, atol=1e-9)
+    for name in wbc.last_forces:
+        contact = terms.contact(name)
+        rows = 3 if len(wbc.robot.corners()[name]) == 1 else 6
+        acceleration = contact.jacobian[:rows] @ wbc.last_accelerations + contact.drift[:rows]
+        wanted = -wbc.config.gains.contact_kd * contact.velocity[:rows]
+        assert np.allclose(acceleration, wanted, atol=1e-5)
+
+
+@pytest.mark.parametrize("robot", ["aliengo", "ergocub"])
+def test_robot_terms_match_pinocchio_references(robot):
+    import pinocchio as pin
+
+    wbc, _, terms = _stepped(robot)
+    model = wbc.terms_builder.model
+    data = model.createData()
+    q, v = terms.q, terms.v
+    pin.computeAllTerms(model, data, q, v)
+    assert np.allclose(terms.mass_matrix, np.triu(data.M) + np.triu(data.M, 1).T, atol=1e-10)
+    assert np.allclose(terms.centroidal_map @ v, terms.momentum, atol=1e-10)
+    assert np.allclose(terms.base_angular_jacobian, pin.getJointJacobian(model, data, 1, pin.LOCAL_WORLD_ALIGNED)[3:])
+    pin.updateFramePlacements(model, data)
+    for name, frame, corners in zip(wbc.robot.contact_names, wbc.robot.contact_frame_ids, wbc.robot.contact_corners):
+        jacobian = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        rotation = data.oMf[frame].rotation
+        for corner, corner_jacobian in zip(corners, terms.contact(name).corner_jacobians):
+            # A point r = R p off the frame origin moves with J_lin + ω × r.
+            offset = rotation @ corner
+            expected = jacobian[:3] + np.cross(jacobian[3:].T, offset).T
+            assert np.allclose(corner_jacobian, expected, atol=1e-12)
+    assert np.array_equal(wbc.terms_builder.gravity_torque(q), pin.computeGeneralizedGravity(model, model.createData(), q))
+
+
+@pytest.mark.parametrize("airborne", [1, "all"])
+def test_fewer_stance_contacts_and_flight_solve(airborne):
+    from types import SimpleNamespace
+
+    sim, planner, wbc, state = layers("ergocub")
+    plan = planner.step(state, tick=0, time=0.0)
+    names = wbc.robot.contact_names if airborne == "all" else wbc.robot.contact_names[:airborne]
+
+    def active_phase(name, time):
+        return None if name in names else plan.contact_plan.active_phase(name, time)
+
+    contact_plan = SimpleNamespace(active_phase=active_phase, is_active=lambda n, t: active_phase(n, t) is not None)
+    partial = SimpleNamespace(contact_plan=contact_plan, swing_trajectories=None)
+    mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=weight_share(wbc))
+    command = wbc.step(state, partial, mpc, tick=0, time=0.0)
+    assert wbc.last_status == "PROXQP_SOLVED" and wbc.fallback_count == 0
+    assert set(wbc.last_forces) == set(wbc.robot.contact_names) - set(names)
+    assert not any(command.contacts_active[n] for n in names)
+    assert np.all(np.isfinite(command.joint_torques))

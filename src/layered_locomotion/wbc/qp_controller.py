@@ -19,6 +19,13 @@ One persistent ``proxsuite.proxqp.dense.QP`` per stance set (its size depends
 on it) is warm-started from its previous solution and updated with
 ``update_preconditioner=False``.
 
+Speed (the step runs at the WBC rate, and at these sizes numpy's per-call
+overhead, not arithmetic, is the cost): each stance set keeps a
+:class:`StanceQp` with preallocated matrices filled in place, index arrays
+for its rows and columns, and the parts that change only with the planned
+contact frames (friction rows, force/posture/regularisation Hessians); see
+:mod:`.qp_tasks` for the cost assembly and :mod:`.qp_model` for the terms.
+
 Fallback (counted in :attr:`WholeBodyQp.fallback_count`): when the QP does not
 report ``PROXQP_SOLVED`` (or fails), the command is the last successful torques
 (on the first tick: the joint rows of the generalised gravity ``g(q)``) with
@@ -27,6 +34,8 @@ joint PD holds the robot in its nominal posture.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -37,35 +46,44 @@ from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import ModelRobot
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.wbc import WholeBodyController
-from layered_locomotion.messages import GRAVITY, MpcSolution, PlannerOutput, RobotState, WbcCommand
+from layered_locomotion.messages import GRAVITY, ContactPhase, MpcSolution, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.planning.stand_planner import yaw_only
 from layered_locomotion.wbc.qp_config import WholeBodyQpConfig
 from layered_locomotion.wbc.qp_model import RobotTerms, RobotTermsBuilder
 from layered_locomotion.wbc.qp_tasks import (
+    AccelerationTask,
     BaseOrientationTask,
     ContactForceTask,
+    FixedHessianTask,
     MomentumTask,
     PostureTask,
     RegularizationTask,
     SwingFootTask,
     VariableLayout,
+    stacked_acceleration_rows,
 )
 
 _UNLIMITED_TORQUE = 1e4  # [N m] stands for "no limit": finite, moderate bounds keep ProxQP well scaled
+_SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
 class QpProblem:
-    """The constraint and cost matrices of one solve (Pinocchio units)."""
+    """The constraint and cost matrices of one solve (Pinocchio units).
 
-    def __init__(self, layout: VariableLayout) -> None:
+    Rows: equalities = 6 floating-base rows, then the held rows of each stance
+    contact; inequalities = 5 per stance corner (4 pyramid facets, the normal
+    force), then one per joint torque.
+    """
+
+    def __init__(self, layout: VariableLayout, n_eq: int, n_in: int) -> None:
         self.layout = layout
         self.hessian = np.zeros((layout.size, layout.size))
         self.gradient = np.zeros(layout.size)
-        self.eq_matrix = np.zeros((0, layout.size))
-        self.eq_vector = np.zeros(0)
-        self.in_matrix = np.zeros((0, layout.size))
-        self.in_lower = np.zeros(0)
-        self.in_upper = np.zeros(0)
+        self.eq_matrix = np.zeros((n_eq, layout.size))
+        self.eq_vector = np.zeros(n_eq)
+        self.in_matrix = np.zeros((n_in, layout.size))
+        self.in_lower = np.zeros(n_in)
+        self.in_upper = np.zeros(n_in)
 
 
 class PersistentQp:
@@ -77,6 +95,8 @@ class PersistentQp:
         self.qp.settings.max_iter = max_iterations
         self.qp.settings.verbose = False
         self.initialized = False
+        self._status_names: dict[object, str] = {}
+        self._guess = None  # the initial_guess setting last given (a setter call per tick costs)
 
     def solve(self, problem: QpProblem) -> tuple[np.ndarray | None, str, int]:
         """``(x, status, iterations)``; ``x`` is ``None`` unless solved.
@@ -97,25 +117,128 @@ class PersistentQp:
         )
         iterations = 0
         if self.initialized:
-            self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._set_guess(proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT)
             self.qp.update(*args, update_preconditioner=False)
             x, status, iterations = self._run()
             if x is not None:
                 return x, status, iterations
-        self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+        self._set_guess(proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
         self.qp.init(*args)
         x, status, more = self._run()
         self.initialized = x is not None  # never warm-start from a failed iterate
         return x, status, iterations + more
 
+    def _set_guess(self, guess) -> None:
+        if guess != self._guess:
+            self.qp.settings.initial_guess = self._guess = guess
+
     def _run(self) -> tuple[np.ndarray | None, str, int]:
         self.qp.solve()
         info = self.qp.results.info
-        status = str(info.status).split(".")[-1]
+        status = self._status_name(info.status)
         x = np.array(self.qp.results.x)
-        if info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
+        if info.status != _SOLVED or not np.isfinite(x).all():
             return None, status, int(info.iter)
         return x, status, int(info.iter)
+
+    def _status_name(self, status) -> str:
+        name = self._status_names.get(status)
+        if name is None:  # str() of a pybind enum is slow: once per status
+            name = self._status_names[status] = str(status).split(".")[-1]
+        return name
+
+
+def _as_slice_if_contiguous(indices: list[int]) -> slice | np.ndarray:
+    """A slice (a view, no copy) when ``indices`` are consecutive, else an index array."""
+    if indices and indices == list(range(indices[0], indices[-1] + 1)):
+        return slice(indices[0], indices[-1] + 1)
+    return np.array(indices, dtype=int)
+
+
+class StanceQp:
+    """The QP of one stance set, kept across ticks (see the module doc).
+
+    Attributes:
+        layout: variable layout; problem: preallocated matrices; solver: its ProxQP.
+        contact_ids: robot indices of the stance contacts (rows of the stacked
+            contact terms); flat: positions in ``stance`` of the contacts held on
+            6 rows (several corners).
+        corner_rows: rows of ``RobotTerms.corner_jacobians`` of the stance corners.
+        corner_owner: for each stance corner, its contact's position in ``stance``.
+        held_contact, held_axis: for each contact equality row, the contact (its
+            position in ``stance``) and the frame axis (0-5) it holds; held_ids:
+            that contact's robot index.
+        torque_rows: the inequality rows of the joint torques.
+        fixed_hessian: Hessian of the :class:`FixedHessianTask` s for ``rotations``
+            (n_stance, 3, 3), the planned contact frames (of ``phases``) it was built for.
+    """
+
+    def __init__(self, layout: VariableLayout, terms_builder: RobotTermsBuilder, config: WholeBodyQpConfig, mu: float) -> None:
+        self.layout = layout
+        counts = np.array(layout.corner_counts, dtype=int)
+        self.contact_ids = np.array([terms_builder.contact_index[n] for n in layout.stance], dtype=int)
+        held = [3 if count == 1 else 6 for count in layout.corner_counts]
+        self.flat = [i for i, rows in enumerate(held) if rows == 6]
+        self.held_contact = np.repeat(np.arange(len(held)), held)
+        self.held_axis = np.concatenate([np.arange(rows) for rows in held]) if held else np.zeros(0, int)
+        self.corner_rows = _as_slice_if_contiguous(
+            [i for n in layout.stance for i in range(terms_builder.corner_rows[n].start, terms_builder.corner_rows[n].stop)]
+        )
+        self.held_ids = self.contact_ids[self.held_contact]  # robot index of each held row
+        self.corner_owner = np.repeat(np.arange(len(counts)), counts)
+        corners = int(counts.sum())
+        joints = layout.nv - 6
+        self.torque_rows = slice(5 * corners, 5 * corners + joints)
+        self.problem = QpProblem(layout, 6 + sum(held), 5 * corners + joints)
+        # Pyramid rows: |t·f| ≤ μ n·f ≤ μ f_max, so t·f − μ n·f ≥ −2 μ f_max: an exact,
+        # never active lower bound (huge bounds spoil ProxQP's infeasibility test).
+        facet_lower = -2.0 * mu * config.max_normal_force - 1.0
+        self.problem.in_lower[: 5 * corners] = np.tile([facet_lower] * 4 + [config.min_normal_force], corners)
+        self.problem.in_upper[: 5 * corners] = np.tile([0.0] * 4 + [config.max_normal_force], corners)
+        self.cone = linearized_cone(mu)[:4]
+        self.phases: tuple[ContactPhase, ...] | None = None
+        self.rotations: np.ndarray | None = None
+        self.corner_rotations = np.zeros((0, 3, 3))
+        self.fixed_hessian = np.zeros_like(self.problem.hessian)
+        self.solver = PersistentQp(
+            layout.size,
+            self.problem.eq_matrix.shape[0],
+            self.problem.in_matrix.shape[0],
+            max_iterations=config.max_iterations,
+            eps_abs=config.eps_abs,
+        )
+
+    def set_contact_frames(
+        self, phases: tuple[ContactPhase, ...], force_task: ContactForceTask, fixed_tasks: list[FixedHessianTask]
+    ) -> None:
+        """Friction rows and fixed Hessian for the planned contact frames of the
+        stance ``phases``, rebuilt only when their rotations change; gives the
+        force task its per-corner rotations (the same array while unchanged)."""
+        # Phases are frozen (read-only arrays): the same objects have the same rotations.
+        if self.phases is None or any(a is not b for a, b in zip(phases, self.phases)):
+            self.phases = phases
+            rotations = np.array([phase.rotation for phase in phases]).reshape(-1, 3, 3)
+            if self.rotations is None or rotations.tobytes() != self.rotations.tobytes():
+                self.rotations = rotations
+                self.corner_rotations = rotations[self.corner_owner]
+                force_task.rotations = self.corner_rotations  # its Hessian below needs them
+                self._rebuild_frame_parts(fixed_tasks)
+        force_task.rotations = self.corner_rotations
+
+    def _rebuild_frame_parts(self, fixed_tasks: list[FixedHessianTask]) -> None:
+        rotations = self.rotations
+        layout, problem = self.layout, self.problem
+        for k, owner in enumerate(self.corner_owner):
+            rotation = rotations[owner]
+            row, columns = 5 * k, slice(layout.nv + 3 * k, layout.nv + 3 * k + 3)
+            problem.in_matrix[row : row + 4, columns] = self.cone @ rotation.T  # rows act on world forces
+            problem.in_matrix[row + 4, columns] = rotation[:, 2]
+        self.fixed_hessian[:] = 0.0
+        for task in fixed_tasks:
+            if task.weight != 0.0:
+                task.add_hessian(self.fixed_hessian, layout)
+        # Only the acceleration block changes tick to tick; the rest stays as set here.
+        problem.hessian[:] = self.fixed_hessian
 
 
 class WholeBodyQp(WholeBodyController):
@@ -144,6 +267,7 @@ class WholeBodyQp(WholeBodyController):
         self.mu = robot.friction * config.friction_scale
         limits = robot.torque_limits * config.torque_limit_scale
         self.torque_limits = np.where(np.isfinite(limits), limits, _UNLIMITED_TORQUE)
+        self._lowest_torques = -self.torque_limits
         self.terms_builder = RobotTermsBuilder(robot)
         nominal_qpos = robot.nominal_configuration()
         self.nominal_joint_positions = nominal_qpos[7:].copy()  # MuJoCo convention, for the fallback
@@ -173,8 +297,11 @@ class WholeBodyQp(WholeBodyController):
             self.posture_task,
             RegularizationTask(weight=weights.regularization),
         ]
+        self.acceleration_tasks = [t for t in self.tasks if isinstance(t, AccelerationTask)]
+        self.fixed_tasks = [t for t in self.tasks if isinstance(t, FixedHessianTask)]
         self.fallback_count = 0
-        self._solvers: dict[tuple[str, ...], PersistentQp] = {}
+        self._stance_qps: dict[tuple[str, ...], StanceQp] = {}
+        self._knots: dict[tuple, int] = {}
         self._previous_torques: np.ndarray | None = None
         self.last_status = "not run"
         self.last_iterations = 0
@@ -185,7 +312,7 @@ class WholeBodyQp(WholeBodyController):
 
     def reset(self, *, initial_state: RobotState) -> None:
         self.fallback_count = 0
-        self._solvers.clear()
+        self._stance_qps.clear()
         self._previous_torques = None
         if initial_state.qpos is None:
             raise ConfigError("the whole_body_qp controller needs a full-body state (qpos)", path="sim")
@@ -200,155 +327,167 @@ class WholeBodyQp(WholeBodyController):
             raise ConfigError("the whole_body_qp controller needs a full-body state (qpos, qvel)", path="sim")
         q, v = self.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
         terms = self.terms_builder.compute(q, v)
-        contact_plan = plan.contact_plan
-        stance = tuple(n for n in self.robot.contact_names if contact_plan.is_active(n, time))
-        layout = VariableLayout(nv=self.nv, stance=stance, corner_counts=tuple(self.corner_counts[n] for n in stance))
-        self._set_references(terms, plan, mpc, stance=stance, tick=tick, time=time)
-        problem = self._build(terms, plan, layout, time=time)
-        solver = self._solver(layout, problem)
+        phases = [(n, plan.contact_plan.active_phase(n, time)) for n in self.robot.contact_names]
+        stance_phases = tuple(phase for _, phase in phases if phase is not None)
+        stance = tuple(n for n, phase in phases if phase is not None)
+        qp = self._stance_qp(stance)
+        qp.set_contact_frames(stance_phases, self.force_task, self.fixed_tasks)
+        self._set_references(terms, plan, mpc, qp, tick=tick, time=time)
+        self._build(terms, qp)
         try:
-            x, status, iterations = solver.solve(problem)
+            x, status, iterations = qp.solver.solve(qp.problem)
         except Exception as error:  # ProxSuite raises ValueError/RuntimeError on bad input
             x, status, iterations = None, f"error: {error}", 0
-            solver.initialized = False
+            qp.solver.initialized = False
         self.last_status, self.last_iterations = status, iterations
-        contacts_active = {n: n in stance for n in self.robot.contact_names}
+        contacts_active = {n: phase is not None for n, phase in phases}
         if x is None:
             return self._fallback(terms, tick=tick, contacts_active=contacts_active)
         accelerations = x[: self.nv]
-        forces = x[self.nv :]
-        torques = self._torques(terms, layout, accelerations, forces)
+        torques = self._torques(terms, qp, x)
         self.last_accelerations = accelerations
-        self.last_forces = {n: x[layout.force_slice(n)].reshape(-1, 3) for n in stance}
+        self.last_forces = {n: x[qp.layout.force_slice(n)].reshape(-1, 3) for n in stance}
         self._previous_torques = torques
-        command = WbcCommand(tick=tick, joint_torques=torques, contacts_active=contacts_active)
-        if self.config.joint_references:
-            tau = self.dt / 2  # references at mid-period: the PD corrects deviations from the QP's motion
-            joint_positions = q[7:] + v[6:] * tau + 0.5 * accelerations[6:] * tau**2 + self.joint_offsets
-            joint_velocities = v[6:] + accelerations[6:] * tau
-            command = WbcCommand(
-                tick=tick,
-                joint_torques=torques,
-                joint_positions=joint_positions,
-                joint_velocities=joint_velocities,
-                contacts_active=contacts_active,
-            )
-        return command
+        if not self.config.joint_references:
+            return WbcCommand(tick=tick, joint_torques=torques, contacts_active=contacts_active)
+        tau = self.dt / 2  # references at mid-period: the PD corrects deviations from the QP's motion
+        joint_accelerations, joint_velocities = accelerations[6:], v[6:]
+        joint_positions = q[7:] + joint_velocities * tau + joint_accelerations * (0.5 * tau**2) + self.joint_offsets
+        joint_velocities = joint_velocities + joint_accelerations * tau
+        return WbcCommand(
+            tick=tick,
+            joint_torques=torques,
+            joint_positions=joint_positions,
+            joint_velocities=joint_velocities,
+            contacts_active=contacts_active,
+        )
 
     # ------------------------------------------------------------------ pieces
 
-    def _set_references(self, terms: RobotTerms, plan: PlannerOutput, mpc: MpcSolution, *, stance, tick: int, time: float) -> None:
-        gains = self.config.gains
-        knot = mpc.knot_in_effect(tick=tick, base_dt=self.base_dt)
-        targets = {}
-        for name in stance:
-            count = self.corner_counts[name]
-            forces = np.asarray(mpc.corner_forces[name][knot]) if name in mpc.corner_forces else np.zeros((1, 3))
+    def _stance_qp(self, stance: tuple[str, ...]) -> StanceQp:
+        qp = self._stance_qps.get(stance)
+        if qp is None:
+            layout = VariableLayout(nv=self.nv, stance=stance, corner_counts=tuple(self.corner_counts[n] for n in stance))
+            qp = self._stance_qps[stance] = StanceQp(layout, self.terms_builder, self.config, self.mu)
+        return qp
+
+    def _knot_in_effect(self, mpc: MpcSolution, tick: int) -> int:
+        """``mpc.knot_in_effect``, memoised: it depends only on the ticks elapsed,
+        the knot period and the horizon, and its exact arithmetic is slow."""
+        key = (tick - mpc.tick, mpc.knot_dt, mpc.horizon)
+        knot = self._knots.get(key)
+        if knot is None:
+            if len(self._knots) > 1024:
+                self._knots.clear()
+            knot = self._knots[key] = mpc.knot_in_effect(tick=tick, base_dt=self.base_dt)
+        return knot
+
+    def _set_references(
+        self, terms: RobotTerms, plan: PlannerOutput, mpc: MpcSolution, qp: StanceQp, *, tick: int, time: float
+    ) -> None:
+        knot = self._knot_in_effect(mpc, tick)
+        knot_forces = {name: forces[knot] for name, forces in mpc.corner_forces.items()}
+        self.force_task.targets = self._force_targets(knot_forces, qp.layout)
+        self.momentum_task.desired = self._momentum_rate(terms, mpc, knot_forces, time=time)
+        trajectories = plan.swing_trajectories or {}
+        self.swing_task.targets = {
+            name: trajectories[name](time)
+            for name in self.robot.contact_names
+            if name not in qp.layout.stance and name in trajectories
+        }
+
+    def _force_targets(self, knot_forces: dict[str, np.ndarray], layout: VariableLayout) -> np.ndarray:
+        """The MPC's corner forces of the stance corners, (n_corners, 3)."""
+        targets = []
+        for name, count in zip(layout.stance, layout.corner_counts):
+            forces = knot_forces[name] if name in knot_forces else np.zeros((1, 3))
             if forces.shape[0] != count:  # an MPC with other corners: share its total equally
                 forces = np.tile(forces.sum(axis=0) / count, (count, 1))
-            targets[name] = forces
-        self.force_task.targets = targets
-        self.force_task.rotations = {n: plan.contact_plan.active_phase(n, time).rotation for n in stance}
-        # The MPC's prediction, interpolated at the current time.
+            targets.append(forces)
+        return np.concatenate(targets, dtype=float) if targets else np.zeros((0, 3))
+
+    def _momentum_rate(self, terms: RobotTerms, mpc: MpcSolution, knot_forces: dict[str, np.ndarray], *, time: float) -> np.ndarray:
+        """Desired ``ḣ``: the MPC's total force plus PD towards its predicted CoM,
+        velocity and angular momentum, interpolated at ``time``."""
+        gains = self.config.gains
+        # = mpc.total_force(knot), from the forces already picked.
+        total_force = np.concatenate(list(knot_forces.values())).sum(axis=0) if knot_forces else np.zeros(3)
+        # Scalars: Python's math is faster than numpy's here.
         s = (time - mpc.tick * self.base_dt) / mpc.knot_dt
-        k = int(np.clip(np.floor(s), 0, len(mpc.com_position) - 2))
-        alpha = float(np.clip(s - k, 0.0, 1.0))
-        com_ref = (1 - alpha) * mpc.com_position[k] + alpha * mpc.com_position[k + 1]
-        vel_ref = (1 - alpha) * mpc.com_velocity[k] + alpha * mpc.com_velocity[k + 1]
-        ang_ref = (1 - alpha) * mpc.angular_momentum[k] + alpha * mpc.angular_momentum[k + 1]
-        accel_ff = mpc.total_force(knot) / self.mass + GRAVITY
+        k = min(max(math.floor(s), 0), len(mpc.com_position) - 2)
+        alpha = min(max(s - k, 0.0), 1.0)
+        blend = np.array([1.0 - alpha, alpha])
+        com_ref = blend @ mpc.com_position[k : k + 2]
+        vel_ref = blend @ mpc.com_velocity[k : k + 2]
+        ang_ref = blend @ mpc.angular_momentum[k : k + 2]
+        accel_ff = total_force / self.mass + GRAVITY
         com_velocity = terms.momentum[:3] / self.mass
         linear = self.mass * (accel_ff + gains.com_kp * (com_ref - terms.com) + gains.com_kd * (vel_ref - com_velocity))
         angular = gains.angular_momentum_kd * (ang_ref - terms.momentum[3:])
-        self.momentum_task.desired = np.concatenate([linear, angular])
-        swings = {}
-        trajectories = plan.swing_trajectories or {}
-        for name in self.robot.contact_names:
-            if name not in stance and name in trajectories:
-                swings[name] = trajectories[name](time)
-        self.swing_task.targets = swings
+        return np.concatenate([linear, angular])
 
-    def _build(self, terms: RobotTerms, plan: PlannerOutput, layout: VariableLayout, *, time: float) -> QpProblem:
-        nv, n = self.nv, layout.size
-        gains, config = self.config.gains, self.config
-        problem = QpProblem(layout)
-        for task in self.tasks:
-            task.add_to(problem.hessian, problem.gradient, terms, layout)
-        # Σ J_kᵀ f over all stance corners, as a (nv, n_forces) block.
-        contact_transpose = np.zeros((nv, n - nv))
-        eq_rows, eq_rhs = [], []
-        in_rows, in_low, in_up = [], [], []
-        for name in layout.stance:
-            contact = terms.contacts[name]
-            columns = layout.force_slice(name)
-            offset = columns.start - nv
-            for j, jacobian in enumerate(contact.corner_jacobians):
-                contact_transpose[:, offset + 3 * j : offset + 3 * j + 3] = jacobian.T
-            phase = plan.contact_plan.active_phase(name, time)
-            rotation_ref = phase.rotation
-            cone = linearized_cone(self.mu) @ rotation_ref.T  # rows act on world forces
-            normal = rotation_ref[:, 2]
-            for j in range(self.corner_counts[name]):
-                block = np.zeros((5, n))
-                block[:4, offset + nv + 3 * j : offset + nv + 3 * j + 3] = cone[:4]
-                block[4, offset + nv + 3 * j : offset + nv + 3 * j + 3] = normal
-                in_rows.append(block)
-                # |t·f| ≤ μ n·f ≤ μ f_max, so t·f − μ n·f ≥ −2 μ f_max: an exact, never
-                # active lower bound (huge bounds spoil ProxQP's infeasibility test).
-                in_low.append([-2.0 * self.mu * config.max_normal_force - 1.0] * 4 + [config.min_normal_force])
-                in_up.append([0.0] * 4 + [config.max_normal_force])
-            # Contact held: 3 rows for a point foot, 6 for a flat one.
-            rows = 3 if self.corner_counts[name] == 1 else 6
-            error = np.zeros(6)
-            error[:3] = contact.position - phase.position
-            if rows == 6:
-                error[3:] = -pin.log3(rotation_ref @ contact.rotation.T)
-            desired = -gains.contact_kd * contact.velocity - gains.contact_kp * error
-            row = np.zeros((rows, n))
-            row[:, :nv] = contact.jacobian[:rows]
-            eq_rows.append(row)
-            eq_rhs.append(desired[:rows] - contact.drift[:rows])
+    def _build(self, terms: RobotTerms, qp: StanceQp) -> None:
+        """Fill ``qp.problem`` in place for this tick."""
+        self._fill_cost(terms, qp)
+        nv, problem = self.nv, qp.problem
+        mass_matrix, bias = terms.mass_matrix, terms.bias
+        corner_jacobians = terms.corner_jacobians[qp.corner_rows]  # the J_k of Σ J_kᵀ f_k
         # Floating-base rows of the dynamics: M_b v̇ − Σ J_bᵀ f = −h_b.
-        base = np.zeros((6, n))
-        base[:, :nv] = terms.mass_matrix[:6]
-        base[:, nv:] = -contact_transpose[:6]
-        eq_rows.insert(0, base)
-        eq_rhs.insert(0, -terms.bias[:6])
+        problem.eq_matrix[:6, :nv] = mass_matrix[:6]
+        np.negative(corner_jacobians[:, :6].T, out=problem.eq_matrix[:6, nv:])
+        np.negative(bias[:6], out=problem.eq_vector[:6])
+        # Contacts held: J v̇ = −Kd ẋ − Kp e − J̇ v (3 rows for a point foot, 6 for a flat one).
+        problem.eq_matrix[6:, :nv] = terms.contact_jacobians[qp.held_ids, qp.held_axis]
+        problem.eq_vector[6:] = self._held_contact_rhs(terms, qp)
         # Torque limits: −τ_max ≤ M_j v̇ + h_j − Σ J_jᵀ f ≤ τ_max.
-        torque = np.zeros((nv - 6, n))
-        torque[:, :nv] = terms.mass_matrix[6:]
-        torque[:, nv:] = -contact_transpose[6:]
-        in_rows.append(torque)
-        in_low.append(-self.torque_limits - terms.bias[6:])
-        in_up.append(self.torque_limits - terms.bias[6:])
-        problem.eq_matrix = np.vstack(eq_rows)
-        problem.eq_vector = np.concatenate(eq_rhs)
-        problem.in_matrix = np.vstack(in_rows)
-        problem.in_lower = np.concatenate([np.asarray(x, float) for x in in_low])
-        problem.in_upper = np.concatenate([np.asarray(x, float) for x in in_up])
-        self._contact_transpose = contact_transpose
-        return problem
+        rows = qp.torque_rows
+        problem.in_matrix[rows, :nv] = mass_matrix[6:]
+        np.negative(corner_jacobians[:, 6:].T, out=problem.in_matrix[rows, nv:])
+        np.subtract(-self.torque_limits, bias[6:], out=problem.in_lower[rows])
+        np.subtract(self.torque_limits, bias[6:], out=problem.in_upper[rows])
 
-    def _solver(self, layout: VariableLayout, problem: QpProblem) -> PersistentQp:
-        solver = self._solvers.get(layout.stance)
-        if solver is None:
-            solver = PersistentQp(
-                layout.size,
-                problem.eq_matrix.shape[0],
-                problem.in_matrix.shape[0],
-                max_iterations=self.config.max_iterations,
-                eps_abs=self.config.eps_abs,
-            )
-            self._solvers[layout.stance] = solver
-        return solver
+    def _fill_cost(self, terms: RobotTerms, qp: StanceQp) -> None:
+        """``H = fixed + SᵀS`` on the acceleration block, ``g = −Sᵀs + fixed tasks'``."""
+        nv, layout, problem = self.nv, qp.layout, qp.problem
+        rows, targets = stacked_acceleration_rows(self.acceleration_tasks, terms, layout)
+        np.add(qp.fixed_hessian[:nv, :nv], rows.T @ rows, out=problem.hessian[:nv, :nv])
+        gradient = problem.gradient
+        np.negative(rows.T @ targets, out=gradient[:nv])
+        gradient[nv:] = 0.0
+        for task in self.fixed_tasks:
+            if task.weight != 0.0:
+                task.add_gradient(gradient, terms, layout)
 
-    def _torques(self, terms: RobotTerms, layout: VariableLayout, accelerations: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        generalized = terms.mass_matrix @ accelerations + terms.bias - self._contact_transpose @ forces
-        return np.clip(generalized[6:], -self.torque_limits, self.torque_limits)
+    def _held_contact_rhs(self, terms: RobotTerms, qp: StanceQp) -> np.ndarray:
+        """``−Kd ẋ − Kp e − J̇ v`` of the held rows (``e``: the contact's pose error
+        to its planned placement; not computed when ``Kp = 0``, the default)."""
+        gains = self.config.gains
+        ids = qp.contact_ids
+        desired = -gains.contact_kd * terms.contact_velocities[ids] - terms.contact_drifts[ids]
+        if gains.contact_kp != 0.0:
+            desired -= gains.contact_kp * self._held_contact_error(terms, qp)
+        return desired[qp.held_contact, qp.held_axis]
+
+    def _held_contact_error(self, terms: RobotTerms, qp: StanceQp) -> np.ndarray:
+        ids = qp.contact_ids
+        error = np.zeros((ids.size, 6))
+        if ids.size:
+            error[:, :3] = terms.contact_positions[ids] - np.array([phase.position for phase in qp.phases])
+        for i in qp.flat:
+            error[i, 3:] = -pin.log3(qp.rotations[i] @ terms.contact_rotations[ids[i]].T)
+        return error
+
+    def _torques(self, terms: RobotTerms, qp: StanceQp, x: np.ndarray) -> np.ndarray:
+        # The torque rows of the inequalities are [M_j, −Σ J_jᵀ]: τ = (that row) x + h_j.
+        torques = qp.problem.in_matrix[qp.torque_rows] @ x + terms.bias[6:]
+        return np.minimum(np.maximum(torques, self._lowest_torques), self.torque_limits)  # np.clip, cheaper
 
     def _fallback(self, terms: RobotTerms, *, tick: int, contacts_active) -> WbcCommand:
         self.fallback_count += 1
-        torques = self._previous_torques if self._previous_torques is not None else terms.gravity_torque[6:].copy()
+        if self._previous_torques is not None:
+            torques = self._previous_torques
+        else:
+            torques = self.terms_builder.gravity_torque(terms.q)[6:]
         torques = np.clip(torques, -self.torque_limits, self.torque_limits)
         return WbcCommand(
             tick=tick,

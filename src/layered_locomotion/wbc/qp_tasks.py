@@ -3,14 +3,26 @@
 A task is ``w ‖A x_c − b‖²`` over a block ``x_c = x[columns]`` of the QP
 variables ``x = [v̇, f_1, ..., f_k]`` (joint accelerations in Pinocchio's
 convention, then the world-frame force at each stance corner). Subclasses give
-``A``, ``b`` and the block; the base class adds the task to the QP cost
-``½ xᵀ H x + gᵀ x`` (only the block's part of ``H`` is touched: cheaper).
+``A``, ``b`` and the block (:meth:`Task.residual`, the definition);
+:meth:`Task.add_to` adds the task to the QP cost ``½ xᵀ H x + gᵀ x`` as
+``H += w AᵀA``, ``g −= w Aᵀb``.
+
+The controller assembles the cost faster than one ``add_to`` per task
+(numpy's per-call overhead dominates at these sizes), with the same result:
+
+* :class:`AccelerationTask` (momentum, base orientation, swing feet): ``A``
+  changes with the state; their rows, scaled by ``√w``, are stacked and
+  multiplied once (:func:`stacked_acceleration_rows`);
+* :class:`FixedHessianTask` (contact forces, posture, regularisation): ``AᵀA``
+  depends only on the stance set and the contact frames, so the controller
+  keeps it per stance set and each tick only adds the gradient.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -36,14 +48,17 @@ class VariableLayout:
     def size(self) -> int:
         return self.nv + 3 * sum(self.corner_counts)
 
+    @cached_property
+    def _force_slices(self) -> dict[str, slice]:
+        slices, start = {}, self.nv
+        for contact, count in zip(self.stance, self.corner_counts):
+            slices[contact] = slice(start, start + 3 * count)
+            start += 3 * count
+        return slices
+
     def force_slice(self, name: str) -> slice:
         """Columns of contact ``name``'s corner forces, ``3 * n_corners`` wide."""
-        start = self.nv
-        for contact, count in zip(self.stance, self.corner_counts):
-            if contact == name:
-                return slice(start, start + 3 * count)
-            start += 3 * count
-        raise KeyError(name)
+        return self._force_slices[name]
 
 
 class Task(ABC):
@@ -64,7 +79,61 @@ class Task(ABC):
         gradient[columns] -= self.weight * (a.T @ b)
 
 
-class ContactForceTask(Task):
+class AccelerationTask(Task):
+    """A task on ``v̇`` (``columns = [0, nv)``) whose ``A`` changes with the state."""
+
+
+class FixedHessianTask(Task):
+    """A task whose ``AᵀA`` is fixed for a stance set and contact frames.
+
+    :meth:`add_hessian` + :meth:`add_gradient` equal :meth:`Task.add_to`.
+    """
+
+    @abstractmethod
+    def add_hessian(self, hessian: np.ndarray, layout: VariableLayout) -> None:
+        """``hessian += w AᵀA`` on the task's block."""
+
+    @abstractmethod
+    def add_gradient(self, gradient: np.ndarray, terms: RobotTerms, layout: VariableLayout) -> None:
+        """``gradient −= w Aᵀb`` on the task's block."""
+
+    def add_to(self, hessian, gradient, terms, layout):
+        if self.weight == 0.0:
+            return
+        self.add_hessian(hessian, layout)
+        self.add_gradient(gradient, terms, layout)
+
+
+def stacked_acceleration_rows(
+    tasks: list[AccelerationTask], terms: RobotTerms, layout: VariableLayout
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(S, s)``: the rows ``√w A`` and ``√w b`` of all tasks, stacked, so that
+    ``Σ w AᵀA = SᵀS`` and ``Σ w Aᵀb = Sᵀs`` are one product each."""
+    blocks, targets, weights = [], [], []
+    for task in tasks:
+        if task.weight == 0.0:
+            continue
+        a, b, _ = task.residual(terms, layout)
+        if b.size == 0:
+            continue
+        blocks.append(a)
+        targets.append(b)
+        weights.append(task.weight)
+    if not blocks:
+        return np.zeros((0, layout.nv)), np.zeros(0)
+    scale = _row_scale(tuple(weights), tuple(b.size for b in targets))
+    return np.concatenate(blocks) * scale[:, None], np.concatenate(targets) * scale
+
+
+@lru_cache(maxsize=64)
+def _row_scale(weights: tuple[float, ...], sizes: tuple[int, ...]) -> np.ndarray:
+    """``√w`` of each stacked row (few distinct sets: one per number of swinging feet)."""
+    scale = np.repeat(np.sqrt(weights), sizes)
+    scale.setflags(write=False)
+    return scale
+
+
+class ContactForceTask(FixedHessianTask):
     """Stance corner forces towards targets [N] (the MPC's), weighted separately
     along the contact normal and the tangents, plus a pull of the tangential
     components towards zero.
@@ -76,8 +145,14 @@ class ContactForceTask(Task):
     from the momentum task (whose feed-forward is the MPC's total force) and
     the regulariser picks the distribution with the least internal force.
 
-    Set before each solve: ``targets`` (contact -> (n_corners, 3)) and
-    ``rotations`` (contact -> (3, 3) contact frame, z the normal).
+    Set before each solve, one row per stance corner in variable order:
+    ``targets`` (n_corners, 3) and ``rotations`` (n_corners, 3, 3) (the
+    corner's contact frame, z the normal).
+
+    Per corner (rotation ``R``, target ``t``) the cost is
+    ``‖D_t Rᵀ (f − t)‖² + ‖D_r Rᵀ f‖²`` with ``D_t = diag(√w_t, √w_t, √w_n)``
+    and ``D_r = diag(√w_r, √w_r, 0)``: Hessian block ``R (D_t² + D_r²) Rᵀ``,
+    gradient ``−R D_t² Rᵀ t``.
     """
 
     def __init__(self, *, normal_weight: float, tangential_weight: float, tangential_regularization: float) -> None:
@@ -85,29 +160,47 @@ class ContactForceTask(Task):
         self.normal = np.sqrt(normal_weight)
         self.tangential = np.sqrt(tangential_weight)
         self.regularization = np.sqrt(tangential_regularization)
-        self.targets: dict[str, np.ndarray] = {}
-        self.rotations: dict[str, np.ndarray] = {}
+        self.tracking_weights = np.array([self.tangential, self.tangential, self.normal]) ** 2
+        self.pull_weights = np.array([self.regularization, self.regularization, 0.0]) ** 2
+        self.targets = np.zeros((0, 3))
+        self.rotations = np.zeros((0, 3, 3))
+        self._map_rotations: np.ndarray | None = None
+        self._map = np.zeros((0, 0))
 
     def residual(self, terms, layout):
-        n_forces = layout.size - layout.nv
-        a = np.zeros((2 * n_forces, n_forces))
-        b = np.zeros(2 * n_forces)
-        row = 0
-        for name in layout.stance:
-            start = layout.force_slice(name).start - layout.nv
-            rotation = self.rotations[name]
-            tracking = rotation.T * np.array([self.tangential, self.tangential, self.normal])[:, None]
-            pull = rotation.T[:2] * self.regularization
-            for j, target in enumerate(np.asarray(self.targets[name], float)):
-                cols = slice(start + 3 * j, start + 3 * j + 3)
-                a[row : row + 3, cols] = tracking
-                b[row : row + 3] = tracking @ target
-                a[row + 3 : row + 5, cols] = pull
-                row += 6
-        return a[:row], b[:row], slice(layout.nv, layout.size)
+        corners = self.rotations.shape[0]
+        a = np.zeros((6 * corners, 3 * corners))
+        b = np.zeros(6 * corners)
+        for j, (rotation, target) in enumerate(zip(self.rotations, self.targets)):
+            tracking = rotation.T * np.sqrt(self.tracking_weights)[:, None]
+            a[6 * j : 6 * j + 3, 3 * j : 3 * j + 3] = tracking
+            b[6 * j : 6 * j + 3] = tracking @ target
+            a[6 * j + 3 : 6 * j + 5, 3 * j : 3 * j + 3] = rotation.T[:2] * self.regularization
+        return a, b, slice(layout.nv, layout.size)
+
+    def add_hessian(self, hessian, layout):
+        weights = self.tracking_weights + self.pull_weights
+        for j, rotation in enumerate(self.rotations):
+            block = slice(layout.nv + 3 * j, layout.nv + 3 * j + 3)
+            hessian[block, block] += self.weight * (rotation * weights) @ rotation.T
+
+    def add_gradient(self, gradient, terms, layout):
+        gradient[layout.nv :] -= self.weight * (self._tracking_map() @ self.targets.ravel())
+
+    def _tracking_map(self) -> np.ndarray:
+        """Block-diagonal ``R D_t² Rᵀ`` over the corners. Cached until ``rotations``
+        is replaced by another array (the controller replaces it only when the
+        planned contact frames change)."""
+        if self._map_rotations is not self.rotations:
+            corners = self.rotations.shape[0]
+            self._map = np.zeros((3 * corners, 3 * corners))
+            for j, rotation in enumerate(self.rotations):
+                self._map[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = (rotation * self.tracking_weights) @ rotation.T
+            self._map_rotations = self.rotations
+        return self._map
 
 
-class MomentumTask(Task):
+class MomentumTask(AccelerationTask):
     """Centroidal momentum rate ``A_g v̇ + Ȧ_g v`` towards a desired rate.
 
     ``desired`` (6,) is set before each solve [N, N m]; ``axes_weights`` (6,)
@@ -124,7 +217,7 @@ class MomentumTask(Task):
         return self.axes[:, None] * terms.centroidal_map, self.axes * b, slice(0, layout.nv)
 
 
-class BaseOrientationTask(Task):
+class BaseOrientationTask(AccelerationTask):
     """Base angular acceleration (world) towards ``Kp log(R_ref Rᵀ) − Kd ω``."""
 
     def __init__(self, *, weight: float, kp: float, kd: float) -> None:
@@ -133,13 +226,12 @@ class BaseOrientationTask(Task):
         self.reference = np.eye(3)
 
     def residual(self, terms, layout):
-
         error = pin.log3(self.reference @ terms.base_rotation.T)
         desired = self.kp * error - self.kd * terms.base_angular_velocity
         return terms.base_angular_jacobian, desired - terms.base_angular_drift, slice(0, layout.nv)
 
 
-class SwingFootTask(Task):
+class SwingFootTask(AccelerationTask):
     """Linear acceleration of the swinging contacts towards their trajectories.
 
     ``targets`` maps a contact name to ``(position [m], velocity [m/s],
@@ -152,9 +244,11 @@ class SwingFootTask(Task):
         self.targets: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def residual(self, terms, layout):
+        if not self.targets:  # all feet in stance: the common case, kept cheap
+            return np.zeros((0, layout.nv)), np.zeros(0), slice(0, layout.nv)
         rows_a, rows_b = [], []
         for name, (position, velocity, acceleration) in self.targets.items():
-            contact = terms.contacts[name]
+            contact = terms.contact(name)
             desired = (
                 np.asarray(acceleration)
                 + self.kp * (np.asarray(position) - contact.position)
@@ -162,12 +256,10 @@ class SwingFootTask(Task):
             )
             rows_a.append(contact.jacobian[:3])
             rows_b.append(desired - contact.drift[:3])
-        if not rows_a:
-            return np.zeros((0, layout.nv)), np.zeros(0), slice(0, layout.nv)
         return np.vstack(rows_a), np.concatenate(rows_b), slice(0, layout.nv)
 
 
-class PostureTask(Task):
+class PostureTask(FixedHessianTask):
     """Joint accelerations towards ``Kp (q_nom − q) − Kd q̇`` [rad/s²]."""
 
     def __init__(self, *, weight: float, kp: float, kd: float, nominal: np.ndarray) -> None:
@@ -176,22 +268,28 @@ class PostureTask(Task):
         self.nominal = np.asarray(nominal, dtype=float)  # Pinocchio joint coordinates
 
     def residual(self, terms, layout):
-        desired = self.kp * (self.nominal - terms.q[7:]) - self.kd * terms.v[6:]
-        return np.eye(layout.nv - 6), desired, slice(6, layout.nv)
+        return np.eye(layout.nv - 6), self._desired(terms), slice(6, layout.nv)
 
-    def add_to(self, hessian, gradient, terms, layout):
+    def _desired(self, terms) -> np.ndarray:
+        return self.kp * (self.nominal - terms.q[7:]) - self.kd * terms.v[6:]
+
+    def add_hessian(self, hessian, layout):
         # A is the identity on the joint block: add to the diagonal directly.
-        _, desired, columns = self.residual(terms, layout)
-        index = np.arange(columns.start, columns.stop)
+        index = np.arange(6, layout.nv)
         hessian[index, index] += self.weight
-        gradient[columns] -= self.weight * desired
+
+    def add_gradient(self, gradient, terms, layout):
+        gradient[6 : layout.nv] -= self.weight * self._desired(terms)
 
 
-class RegularizationTask(Task):
+class RegularizationTask(FixedHessianTask):
     """``‖x‖²``: keeps the Hessian positive definite."""
 
     def residual(self, terms, layout):
         return np.eye(layout.size), np.zeros(layout.size), slice(0, layout.size)
 
-    def add_to(self, hessian, gradient, terms, layout):
+    def add_hessian(self, hessian, layout):
         hessian[np.diag_indices(layout.size)] += self.weight
+
+    def add_gradient(self, gradient, terms, layout):
+        pass  # b = 0
