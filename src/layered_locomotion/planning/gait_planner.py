@@ -75,6 +75,12 @@ class GaitPlanner(TrajectoryPlanner):
         self._heading0 = base_heading(initial_state)
         to_body = yaw_rotation(self._heading0).T
         self._hips = {n: (to_body @ (initial_state.contact_positions[n] - com))[:2] for n in self.corners}
+        # Height of each contact point above the ground when standing (e.g. a
+        # foot sphere's radius): planned footholds keep it.
+        self._clearance = {
+            n: float(initial_state.contact_positions[n][2] - self.terrain(*initial_state.contact_positions[n][:2]))
+            for n in self.corners
+        }
         feet_height = float(np.mean([initial_state.contact_positions[n][2] for n in self.corners]))
         self._nominal_height = self.config.com_height if self.config.com_height is not None else com[2] - feet_height
         self._height = QuinticSpline([0.0], [[0.0, 0.0, com[2]]])
@@ -124,7 +130,7 @@ class GaitPlanner(TrajectoryPlanner):
                     sample = provisional.sample([middle]).com_position[0]
                     yaw = provisional.heading_at(middle)
                     xy = sample[:2] + yaw_rotation(yaw)[:2, :2] @ self._hips[name] + capture
-                    position = np.array([xy[0], xy[1], self.terrain(xy[0], xy[1])])
+                    position = np.array([xy[0], xy[1], self.terrain(xy[0], xy[1]) + self._clearance[name]])
                     rotation = yaw_rotation(yaw)
                 placements.append(ContactPhase(touchdown, lift_off, position, rotation))
                 planned_heights.append(position[2])
