@@ -62,8 +62,13 @@ class OcpMpc(CentroidalMpc):
             ),
         )
         self.extend(self.ocp, builder)
+        sqp = config.solver in ("sqp", "sqp_rti")
         self.nlp: CompiledNlp = builder.build(
-            solver=config.solver, options=config.nlpsol_options(), name=self.problem_name
+            solver=config.solver,
+            options=config.nlpsol_options(),
+            name=self.problem_name,
+            sqp=config.sqp_settings() if sqp else None,
+            state_blocks=("com", "vel", "angmom", "position") if sqp else (),
         )
         self._last_result: NlpResult | None = None
         self._last_result_time = 0.0
@@ -160,7 +165,10 @@ class OcpMpc(CentroidalMpc):
         parameters, reference = self.parameters(state, plan, time=time)
         parameters.update(self.extra_parameters(state, reference, time=time))
         initial = self.initial_guess(parameters, time=time)
-        result = self.nlp.solve(parameters, initial_x=initial)
+        lam_g = None
+        if self.nlp.uses_duals and self.config.warm_start and self._last_result is not None:
+            lam_g = self._last_result.lam_g  # multipliers kept (not shifted)
+        result = self.nlp.solve(parameters, initial_x=initial, lam_g=lam_g)
         self._last_result = result
         self._last_result_time = time
         return self._to_solution(result, parameters, tick=tick)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
-from pydantic import Field, PositiveFloat, PositiveInt, model_validator
+from pydantic import Field, NonNegativeFloat, PositiveFloat, PositiveInt, model_validator
 
 from layered_locomotion.config.layer import LayerConfig, StrictModel
 from layered_locomotion.config.robot import Vector3
@@ -30,6 +30,44 @@ class MpcWeightsConfig(StrictModel):
     force: float = Field(10.0, ge=0)
 
 
+SQP_SOLVER_NAMES = ("sqp", "sqp_rti")
+"""Values of ``solver`` served by the package's own SQP (``centroidal/sqp.py``)."""
+
+
+class SqpOptionsConfig(StrictModel):
+    """Options of the SQP / real-time-iteration solver (``solver: sqp`` or ``sqp_rti``).
+
+    Attributes:
+        max_iterations: SQP iterations per MPC call for ``solver: sqp``
+            (``sqp_rti`` always does exactly one).
+        tolerance: ``sqp`` stops when the step ``‖dx‖∞`` and the largest
+            constraint violation are both below it (problem units: m, m/s,
+            m/s², per unit mass).
+        hessian: ``gauss_newton`` (the cost's Hessian; convex QPs) or
+            ``exact`` (Lagrangian Hessian; may be indefinite).
+        regularization: ρ added to the Hessian's diagonal (proximal damping of
+            the step; the solution is unchanged).
+        qp_solver: ``casadi.conic`` plugin: ``proxqp`` (default: fastest and
+            robust here), ``osqp``, ``hpipm`` (stage-wise Riccati on the layout
+            detected from the problem; slow in the casadi 3.8.2 wheel),
+            ``qpoases``, ``daqp``, ``qrqp``, ``highs``.
+        qp_options: options merged into the ``conic`` options (e.g.
+            ``{hpipm: {mode: robust}}``).
+        require_convergence: ``sqp`` raises ``SolverError`` (the MPC then falls
+            back) when ``max_iterations`` is reached before ``tolerance``.
+        jit: JIT-compile the derivative Functions with the system C compiler.
+    """
+
+    max_iterations: PositiveInt = 20
+    tolerance: PositiveFloat = 1e-6
+    hessian: Literal["gauss_newton", "exact"] = "gauss_newton"
+    regularization: NonNegativeFloat = 1e-6
+    qp_solver: Literal["proxqp", "hpipm", "osqp", "qpoases", "daqp", "qrqp", "highs"] = "proxqp"
+    qp_options: dict[str, Any] = Field(default_factory=dict)
+    require_convergence: bool = False
+    jit: bool = False
+
+
 class CentroidalMpcConfig(LayerConfig):
     """Options common to centroidal MPCs.
 
@@ -40,9 +78,14 @@ class CentroidalMpcConfig(LayerConfig):
         contact_box_lower, contact_box_upper: bounds of the contact location
             in the nominal foot frame [m]; zeros disable step adjustment.
         weights: cost weights.
-        solver: CasADi ``nlpsol`` plugin name (``ipopt``, ``sqpmethod``, ``fatrop``...).
+        solver: CasADi ``nlpsol`` plugin name (``ipopt``, ``sqpmethod``,
+            ``fatrop``...), or ``sqp_rti`` (one SQP iteration per call: real-time
+            iteration) / ``sqp`` (SQP iterated to ``sqp.tolerance``), the
+            package's structure-exploiting SQP (``docs/solvers.md``).
         solver_options: options given to ``nlpsol`` as they are (merged over
-            the defaults for IPOPT: silent, MUMPS).
+            the defaults for IPOPT: silent, MUMPS); must be empty for
+            ``sqp``/``sqp_rti``, whose options are ``sqp``.
+        sqp: options of ``sqp`` / ``sqp_rti``.
         warm_start: start each solve from the previous solution shifted.
     """
 
@@ -54,6 +97,7 @@ class CentroidalMpcConfig(LayerConfig):
     weights: MpcWeightsConfig = Field(default_factory=MpcWeightsConfig)
     solver: str = "ipopt"
     solver_options: dict[str, Any] = Field(default_factory=dict)
+    sqp: SqpOptionsConfig = Field(default_factory=SqpOptionsConfig)
     warm_start: bool = True
 
     @model_validator(mode="after")
@@ -63,7 +107,21 @@ class CentroidalMpcConfig(LayerConfig):
                 raise ValueError(
                     f"contact_box_lower[{axis}] = {low} exceeds contact_box_upper[{axis}] = {high}"
                 )
+        if self.solver in SQP_SOLVER_NAMES and self.solver_options:
+            raise ValueError(
+                f"solver_options {sorted(self.solver_options)} are nlpsol options; solver {self.solver!r} "
+                "takes its options from `sqp` (e.g. sqp.qp_solver, sqp.max_iterations)"
+            )
+        if self.solver == "sqp_rti" and "max_iterations" in self.sqp.model_fields_set and self.sqp.max_iterations != 1:
+            raise ValueError("sqp.max_iterations applies to solver 'sqp'; 'sqp_rti' does one iteration per call")
         return self
+
+    def sqp_settings(self):
+        """Settings of :class:`~layered_locomotion.centroidal.sqp.SqpSolver`
+        (imports CasADi: call at build time only)."""
+        from layered_locomotion.centroidal.sqp import SqpSettings
+
+        return SqpSettings(**self.sqp.model_dump())
 
     def nlpsol_options(self) -> dict[str, Any]:
         """Options handed to ``casadi.nlpsol``."""

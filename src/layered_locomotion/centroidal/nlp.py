@@ -4,14 +4,17 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import Any, Mapping
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import casadi
 import numpy as np
 
 from layered_locomotion.exceptions import ConfigError, SolverError
 from layered_locomotion.messages import SolverStats
+
+if TYPE_CHECKING:
+    from layered_locomotion.centroidal.sqp import SqpSettings, SqpSolver
 
 
 @dataclass
@@ -64,20 +67,35 @@ class NlpBuilder:
     def add_cost(self, term: casadi.SX) -> None:
         self._cost = self._cost + term
 
-    def build(self, *, solver: str, options: Mapping[str, Any], name: str) -> "CompiledNlp":
+    def build(
+        self,
+        *,
+        solver: str,
+        options: Mapping[str, Any],
+        name: str,
+        sqp: "SqpSettings | None" = None,
+        state_blocks: Sequence[str] = (),
+    ) -> "CompiledNlp":
+        """Compile the problem.
+
+        Args:
+            solver: an ``nlpsol`` plugin (``ipopt``, ``sqpmethod``, ``fatrop``...),
+                or ``sqp`` / ``sqp_rti`` for :class:`~layered_locomotion.centroidal.sqp.SqpSolver`.
+            options: ``nlpsol`` options (unused by ``sqp``/``sqp_rti``).
+            name: problem name, reported in errors.
+            sqp: settings of the SQP solver (``sqp``/``sqp_rti`` only).
+            state_blocks: names (or name prefixes before ``/``) of the variable
+                blocks that are states: column ``k`` of each is stage ``k``'s
+                state (used by the structured QP solvers).
+        """
         x = casadi.vertcat(*[casadi.vec(b.symbol) for b in self._variables])
         p = casadi.vertcat(*[casadi.vec(b.symbol) for b in self._parameters])
         g = casadi.vertcat(*[c[0] for c in self._constraints])
         lbg = np.concatenate([c[1] for c in self._constraints])
         ubg = np.concatenate([c[2] for c in self._constraints])
         problem = {"x": x, "p": p, "f": self._cost, "g": g}
-        try:
-            function = casadi.nlpsol(name, solver, problem, dict(options))
-        except RuntimeError as error:
-            raise ConfigError(f"cannot create solver {solver!r} with options {dict(options)}: {error}") from None
-        return CompiledNlp(
+        common = dict(
             name=name,
-            function=function,
             variables={b.name: b for b in self._variables},
             parameters={b.name: b for b in self._parameters},
             n_x=self._n_x,
@@ -86,6 +104,37 @@ class NlpBuilder:
             ubg=ubg,
             problem=problem,
         )
+        if solver in SQP_SOLVERS:
+            from layered_locomotion.centroidal.sqp import SqpSettings, SqpSolver
+
+            settings = sqp if sqp is not None else SqpSettings()
+            if solver == "sqp_rti":
+                settings = replace(settings, max_iterations=1)
+            states = _stage_states(self._variables, state_blocks) if state_blocks else None
+            backend = SqpSolver(name=name, problem=problem, lbg=lbg, ubg=ubg, settings=settings, states=states)
+            return CompiledNlp(function=None, sqp=backend, **common)
+        try:
+            function = casadi.nlpsol(name, solver, problem, dict(options))
+        except RuntimeError as error:
+            raise ConfigError(f"cannot create solver {solver!r} with options {dict(options)}: {error}") from None
+        return CompiledNlp(function=function, **common)
+
+
+SQP_SOLVERS = ("sqp", "sqp_rti")
+"""Solver names served by :class:`~layered_locomotion.centroidal.sqp.SqpSolver`."""
+
+
+def _stage_states(blocks: list[_Block], names: Sequence[str]) -> list[np.ndarray]:
+    selected = [b for b in blocks if b.name in names or b.name.split("/")[0] in names]
+    if not selected:
+        raise ConfigError(f"no variable block matches the state blocks {list(names)}")
+    columns = {b.shape[1] for b in selected}
+    if len(columns) != 1:
+        raise ConfigError(f"state blocks {[b.name for b in selected]} have different numbers of columns")
+    stages = []
+    for k in range(columns.pop()):
+        stages.append(np.concatenate([b.offset + b.shape[0] * k + np.arange(b.shape[0]) for b in selected]))
+    return stages
 
 
 @dataclass
@@ -101,13 +150,16 @@ class NlpResult:
 
 
 class CompiledNlp:
-    """A compiled parametric NLP."""
+    """A compiled parametric NLP: an ``nlpsol`` Function, or an :class:`SqpSolver`.
+
+    ``uses_duals`` tells whether warm-starting the multipliers helps the solver
+    (the MPC then passes the previous ``lam_g``)."""
 
     def __init__(
         self,
         *,
         name: str,
-        function: casadi.Function,
+        function: casadi.Function | None,
         variables: dict[str, _Block],
         parameters: dict[str, _Block],
         n_x: int,
@@ -115,9 +167,12 @@ class CompiledNlp:
         lbg: np.ndarray,
         ubg: np.ndarray,
         problem: dict[str, Any] | None = None,
+        sqp: "SqpSolver | None" = None,
     ) -> None:
         self.name = name
         self.problem = problem
+        self.sqp = sqp
+        self.uses_duals = sqp is not None
         self.function = function
         self.variables = variables
         self.parameters = parameters
@@ -168,6 +223,8 @@ class CompiledNlp:
         lam_x: np.ndarray | None = None,
     ) -> NlpResult:
         """Solve; raise :class:`SolverError` if the solver does not report success."""
+        if self.sqp is not None:
+            return self._solve_sqp(parameters, initial_x=initial_x, lam_g=lam_g)
         arguments: dict[str, Any] = {
             "x0": initial_x,
             "p": self.pack_parameters(parameters),
@@ -202,4 +259,32 @@ class CompiledNlp:
             x=x,
             lam_g=np.asarray(raw["lam_g"]).ravel(),
             lam_x=np.asarray(raw["lam_x"]).ravel(),
+        )
+
+    def _solve_sqp(self, parameters: Mapping[str, Any], *, initial_x: np.ndarray, lam_g: np.ndarray | None) -> NlpResult:
+        assert self.sqp is not None
+        p = self.pack_parameters(parameters)
+        if not np.all(np.isfinite(p)):
+            raise SolverError("non-finite parameter values", problem=self.name, status="non_finite_parameters")
+        began = time.perf_counter()
+        try:
+            output = self.sqp.solve(p, x0=initial_x, lam_g0=lam_g)
+        except RuntimeError as error:
+            if isinstance(error, SolverError):
+                raise
+            raise SolverError(str(error).splitlines()[0], problem=self.name, status="exception") from None
+        elapsed = time.perf_counter() - began
+        stats = SolverStats(
+            success=True,
+            status=output.status,
+            iterations=output.iterations,
+            solve_time_s=elapsed,
+            cost=output.cost,
+        )
+        return NlpResult(
+            values=self.unpack_variables(output.x),
+            stats=stats,
+            x=output.x,
+            lam_g=output.lam_g,
+            lam_x=np.zeros(self.n_x),
         )

@@ -1,0 +1,394 @@
+"""Sequential quadratic programming with a real-time-iteration mode.
+
+Each iteration linearises the constraints and builds a quadratic model of the
+Lagrangian at the current primal/dual point ``(x, λ)``::
+
+    min_dx  ½ dxᵀ (H + ρ I) dx + ∇f(x)ᵀ dx
+    s.t.    lbg − g(x) <= J(x) dx <= ubg − g(x)
+
+with ``H`` the Gauss-Newton Hessian (the cost's Hessian: exact for the
+quadratic costs of the centroidal MPCs) or the exact Lagrangian Hessian, and
+``ρ`` a small proximal regularisation (it damps the step, the fixed point is
+unchanged). The step is taken in full and the QP's multipliers become the new
+``λ``. All derivatives are CasADi SX Functions built once (optionally
+JIT-compiled); the QP is a ``casadi.conic`` created once.
+
+With ``hpipm`` (default) the QP is solved by a Riccati-based interior point
+on the stage-wise form found by :mod:`~layered_locomotion.centroidal.ocp_structure`.
+Cost terms coupling consecutive stages (the force-rate term) are made
+stage-wise by *lifting*: the variables of stage ``k`` that such terms use are
+copied into extra states of stage ``k + 1`` (``copy_{k+1} = v_k``), so the QP
+has a few more variables but the same solution.
+
+Acceptance rule: an iteration is accepted when its QP reports success and the
+step and multipliers are finite. In real-time-iteration mode
+(``max_iterations = 1``) one accepted iteration is a successful solve;
+otherwise iterations stop when the step ``‖dx‖∞`` and the constraint violation
+are both below ``tolerance``, and reaching the iteration budget is a success
+unless ``require_convergence``. A QP failure or a non-finite value raises
+:class:`~layered_locomotion.exceptions.SolverError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import casadi
+import numpy as np
+
+from layered_locomotion.centroidal.ocp_structure import OcpStructure, detect_structure
+from layered_locomotion.exceptions import ConfigError, SolverError
+
+STRUCTURED_QP_SOLVERS = ("hpipm",)
+"""``conic`` plugins that need the stage-wise layout."""
+
+
+@dataclass
+class SqpSettings:
+    """Options of :class:`SqpSolver` (see ``SqpOptionsConfig`` for their meaning)."""
+
+    max_iterations: int = 1
+    tolerance: float = 1e-6
+    hessian: str = "gauss_newton"
+    regularization: float = 1e-6
+    qp_solver: str = "proxqp"
+    qp_options: dict[str, Any] = field(default_factory=dict)
+    require_convergence: bool = False
+    jit: bool = False
+
+
+@dataclass
+class SqpOutput:
+    """Result of one :meth:`SqpSolver.solve`: primal, multipliers of ``g``,
+    cost, iterations used, status and the largest constraint violation."""
+
+    x: np.ndarray
+    lam_g: np.ndarray
+    cost: float
+    iterations: int
+    status: str
+    violation: float
+
+
+class SqpSolver:
+    """SQP / RTI solver of ``min f(x, p) s.t. lbg <= g(x, p) <= ubg``.
+
+    Args:
+        name: problem name (reported in errors).
+        problem: ``{"x", "p", "f", "g"}`` CasADi SX expressions.
+        lbg, ubg: constraint bounds.
+        settings: solver options.
+        states: for each stage, the indices of its states in ``x`` (needed by
+            the structured QP solvers; ignored by the others).
+    """
+
+    def __init__(
+        self,
+        *,
+        name: str,
+        problem: Mapping[str, casadi.SX],
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+        settings: SqpSettings,
+        states: list[np.ndarray] | None = None,
+    ) -> None:
+        self.name = name
+        self.settings = settings
+        x, p, f, g = problem["x"], problem["p"], problem["f"], problem["g"]
+        self.n_x, self.n_g = x.shape[0], g.shape[0]
+        self.lbg = np.asarray(lbg, float)
+        self.ubg = np.asarray(ubg, float)
+        if settings.hessian not in ("gauss_newton", "exact"):
+            raise ConfigError(f"unknown Hessian {settings.hessian!r} (gauss_newton, exact)", path="mpc.sqp.hessian")
+        lam = casadi.SX.sym("lam_g", self.n_g)
+        lagrangian = f if settings.hessian == "gauss_newton" else f + casadi.dot(lam, g)
+        hessian = casadi.hessian(lagrangian, x)[0] + settings.regularization * casadi.SX.eye(self.n_x)
+        gradient = casadi.gradient(f, x)
+        jacobian = casadi.jacobian(g, x)
+
+        structured = settings.qp_solver in STRUCTURED_QP_SOLVERS
+        if structured:
+            if states is None:
+                raise ConfigError(f"QP solver {settings.qp_solver!r} needs the problem's stages", path="mpc.sqp.qp_solver")
+            structure = detect_structure(x, g, self.lbg, self.ubg, states)
+            layout = _lift(structure, hessian.sparsity(), self.n_x)
+        else:
+            layout = _identity_layout(self.n_x, self.n_g)
+        self.layout = layout
+        h_q, grad_q, g_q, a_q = layout.transform(hessian, gradient, g, jacobian)
+        options: dict[str, Any] = {}
+        if settings.jit:
+            options = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
+        try:
+            self._qp_data = casadi.Function(f"{name}_qp_data", [x, p, lam], [h_q, grad_q, g_q, a_q], options)
+            self._cost_constraints = casadi.Function(f"{name}_fg", [x, p], [f, g], options)
+        except RuntimeError as error:
+            raise ConfigError(f"cannot compile the SQP functions: {error}", path="mpc.sqp.jit") from None
+        qp_options: dict[str, Any] = {"error_on_fail": False}
+        if settings.qp_solver == "hpipm":
+            qp_options.update(N=layout.horizon, nx=layout.nx, nu=layout.nu, ng=layout.ng,
+                              hpipm={"mode": "balance", "iter_max": 100})
+        elif settings.qp_solver == "osqp":
+            qp_options.update(osqp={"verbose": False}, warm_start_primal=True, warm_start_dual=True)
+        elif settings.qp_solver == "qpoases":
+            qp_options.update(printLevel="none")
+        elif settings.qp_solver == "qrqp":
+            qp_options.update(print_iter=False, print_header=False)
+        elif settings.qp_solver == "highs":
+            qp_options.update(highs={"output_flag": False})
+        qp_options = _merge(qp_options, settings.qp_options)
+        try:
+            self._qp = casadi.conic(f"{name}_qp", settings.qp_solver, {"h": h_q.sparsity(), "a": a_q.sparsity()}, qp_options)
+        except RuntimeError as error:
+            raise ConfigError(
+                f"cannot create QP solver {settings.qp_solver!r} with options {qp_options}: {error}",
+                path="mpc.sqp.qp_options",
+            ) from None
+        self._qp_lower, self._qp_upper = layout.bounds(self.lbg, self.ubg)
+        self._lam_qp = np.zeros(layout.n_rows)
+
+    # ------------------------------------------------------------------ solve
+
+    def solve(
+        self, p: np.ndarray, *, x0: np.ndarray, lam_g0: np.ndarray | None = None
+    ) -> SqpOutput:
+        """Iterate from ``x0`` (and ``lam_g0``, else the last call's QP multipliers)."""
+        settings = self.settings
+        x = np.array(x0, dtype=float, copy=True)
+        if x.shape != (self.n_x,):
+            raise ValueError(f"initial guess: expected {self.n_x} values, got {x.shape}")
+        if lam_g0 is not None:
+            self._lam_qp = self.layout.duals_to_qp(np.asarray(lam_g0, float), self._lam_qp)
+        lam = self.layout.duals_from_qp(self._lam_qp)
+        status = "iteration_budget"
+        iterations = 0
+        violation = np.inf
+        for iterations in range(1, settings.max_iterations + 1):
+            h, grad, g_value, a = self._qp_data(x, p, lam)
+            g_value = np.asarray(g_value).ravel()
+            grad_value = np.asarray(grad).ravel()
+            if not (np.all(np.isfinite(g_value)) and np.all(np.isfinite(grad_value))):
+                raise SolverError("non-finite constraint or gradient values", problem=self.name, status="non_finite_evaluation")
+            solution = self._qp(
+                h=h, g=grad, a=a, lba=self._qp_lower - g_value, uba=self._qp_upper - g_value, lam_a0=self._lam_qp
+            )
+            stats = self._qp.stats()
+            if not stats.get("success", False):
+                raise SolverError(
+                    f"QP of iteration {iterations} failed", problem=self.name,
+                    status=f"qp_failed: {stats.get('return_status', 'unknown')}",
+                )
+            step_qp = np.asarray(solution["x"]).ravel()
+            lam_qp = np.asarray(solution["lam_a"]).ravel()
+            if not (np.all(np.isfinite(step_qp)) and np.all(np.isfinite(lam_qp))):
+                raise SolverError("QP returned non-finite values", problem=self.name, status="qp_non_finite")
+            step = step_qp[self.layout.x_position]
+            x += step
+            self._lam_qp = lam_qp
+            lam = self.layout.duals_from_qp(lam_qp)
+            if settings.max_iterations > 1 and np.max(np.abs(step), initial=0.0) <= settings.tolerance:
+                violation = self._violation(x, p)[1]
+                if violation <= settings.tolerance:
+                    status = "converged"
+                    break
+        cost, violation = self._violation(x, p)
+        if status != "converged" and settings.max_iterations > 1 and settings.require_convergence:
+            raise SolverError(
+                f"not converged in {settings.max_iterations} iterations", problem=self.name, status="max_iterations"
+            )
+        if not np.isfinite(cost):
+            raise SolverError("non-finite cost", problem=self.name, status="non_finite_evaluation")
+        return SqpOutput(x=x, lam_g=lam, cost=cost, iterations=iterations, status=status, violation=violation)
+
+    def _violation(self, x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+        f, g = self._cost_constraints(x, p)
+        g = np.asarray(g).ravel()
+        violation = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
+        return float(f), violation
+
+
+# ---------------------------------------------------------------------- layouts
+
+
+@dataclass
+class _QpLayout:
+    """How the QP's variables and rows relate to the NLP's.
+
+    ``x_position[i]``: QP index of NLP variable ``i``. ``row_source[r]``: NLP
+    row of QP row ``r`` (−1 for a copy row), ``row_scale[r]`` its factor.
+    ``copies``: (QP index of the copy, NLP variable it copies).
+    """
+
+    n_z: int
+    x_position: np.ndarray
+    row_source: np.ndarray
+    row_scale: np.ndarray
+    copies: list[tuple[int, int]]
+    hessian_map: np.ndarray | None  # (n, 2) QP (row, col) of each Hessian entry, in NLP triplet order
+    horizon: int = 0
+    nx: list[int] = field(default_factory=list)
+    nu: list[int] = field(default_factory=list)
+    ng: list[int] = field(default_factory=list)
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.row_source)
+
+    def transform(self, hessian, gradient, g, jacobian):
+        n_z, pos = self.n_z, self.x_position
+        # Hessian.
+        rows, cols = hessian.sparsity().get_triplet()
+        values = hessian.nonzeros()
+        if self.hessian_map is not None:
+            h_rows, h_cols = self.hessian_map[:, 0], self.hessian_map[:, 1]
+        else:
+            h_rows, h_cols = pos[np.asarray(rows)], pos[np.asarray(cols)]
+        h_q = _triplet(h_rows, h_cols, values, n_z, n_z)
+        grad_q = _triplet(pos, np.zeros(len(pos), int), [gradient[i] for i in range(gradient.shape[0])], n_z, 1)
+        # Rows.
+        j_rows, j_cols = jacobian.sparsity().get_triplet()
+        j_values = jacobian.nonzeros()
+        new_row_of = np.full(g.shape[0], -1)
+        source = self.row_source
+        new_row_of[source[source >= 0]] = np.flatnonzero(source >= 0)
+        scale_of = np.zeros(g.shape[0])
+        scale_of[source[source >= 0]] = self.row_scale[source >= 0]
+        a_rows = [int(new_row_of[r]) for r in j_rows]
+        a_cols = [int(pos[c]) for c in j_cols]
+        a_values = [v * scale_of[r] if scale_of[r] != 1.0 else v for v, r in zip(j_values, j_rows)]
+        g_entries = []
+        for new_row, old_row in enumerate(source):
+            if old_row >= 0:
+                g_entries.append(g[int(old_row)] * float(self.row_scale[new_row]))
+            else:
+                g_entries.append(casadi.SX(0))
+        copy_rows = np.flatnonzero(source < 0)
+        for row, (copy_index, original) in zip(copy_rows, self.copies):
+            a_rows += [int(row), int(row)]
+            a_cols += [int(pos[original]), int(copy_index)]
+            a_values += [casadi.SX(1.0), casadi.SX(-1.0)]
+        a_q = _triplet(np.array(a_rows), np.array(a_cols), a_values, self.n_rows, n_z)
+        g_q = casadi.vertcat(*g_entries)
+        return h_q, grad_q, g_q, a_q
+
+    def bounds(self, lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lower = np.zeros(self.n_rows)
+        upper = np.zeros(self.n_rows)
+        real = self.row_source >= 0
+        scale = self.row_scale[real]
+        lo, up = lbg[self.row_source[real]] * scale, ubg[self.row_source[real]] * scale
+        lower[real] = np.where(scale < 0, up, lo)
+        upper[real] = np.where(scale < 0, lo, up)
+        return lower, upper
+
+    def duals_from_qp(self, lam_qp: np.ndarray) -> np.ndarray:
+        lam = np.zeros(int(self.row_source.max()) + 1)
+        real = self.row_source >= 0
+        lam[self.row_source[real]] = lam_qp[real] * self.row_scale[real]
+        return lam
+
+    def duals_to_qp(self, lam_g: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        lam_qp = np.array(previous, copy=True)
+        real = self.row_source >= 0
+        lam_qp[real] = lam_g[self.row_source[real]] / self.row_scale[real]
+        return lam_qp
+
+
+def _triplet(rows, cols, values, n_rows: int, n_cols: int) -> casadi.SX:
+    sparsity = casadi.Sparsity.triplet(n_rows, n_cols, [int(r) for r in rows], [int(c) for c in cols])
+    # Sparsity.triplet sorts the entries (column-major); order the values the same way.
+    order = np.lexsort((np.asarray(rows), np.asarray(cols)))
+    if len(set(zip(map(int, rows), map(int, cols)))) != len(order):
+        raise ConfigError("internal error: duplicate QP matrix entries")
+    return casadi.SX(sparsity, casadi.vertcat(*[values[i] for i in order]) if len(order) else casadi.SX(0, 1))
+
+
+def _identity_layout(n_x: int, n_g: int) -> _QpLayout:
+    return _QpLayout(
+        n_z=n_x, x_position=np.arange(n_x), row_source=np.arange(n_g), row_scale=np.ones(n_g),
+        copies=[], hessian_map=None,
+    )
+
+
+def _lift(structure: OcpStructure, hessian: casadi.Sparsity, n_x: int) -> _QpLayout:
+    """Stage-wise QP layout with copies of the variables that the Hessian couples
+    to the next stage."""
+    n_stages = len(structure.nx)
+    stage = np.empty(n_x, dtype=int)
+    offset = 0
+    is_state = np.zeros(n_x, dtype=bool)
+    for k in range(n_stages):
+        block = structure.x_order[offset : offset + structure.nx[k] + structure.nu[k]]
+        stage[block] = k
+        is_state[block[: structure.nx[k]]] = True
+        offset += structure.nx[k] + structure.nu[k]
+    rows, cols = (np.asarray(v) for v in hessian.get_triplet())
+    lifted: list[list[int]] = [[] for _ in range(n_stages)]  # per stage k >= 1: NLP variables of k-1 copied
+    for r, c in zip(rows, cols):
+        a, b = (r, c) if stage[r] <= stage[c] else (c, r)
+        gap = stage[b] - stage[a]
+        if gap > 1:
+            raise ConfigError(f"the cost couples variables {a} and {b} of stages {stage[a]} and {stage[b]}")
+        if gap == 1 and a not in lifted[stage[b]]:
+            lifted[stage[b]].append(int(a))
+    # QP order per stage: states, copies, controls.
+    x_position = np.empty(n_x, dtype=int)
+    copy_index: dict[int, int] = {}  # NLP variable -> QP index of its copy
+    nx, nu = [], []
+    index = 0
+    offset = 0
+    for k in range(n_stages):
+        states = structure.x_order[offset : offset + structure.nx[k]]
+        controls = structure.x_order[offset + structure.nx[k] : offset + structure.nx[k] + structure.nu[k]]
+        offset += structure.nx[k] + structure.nu[k]
+        x_position[states] = index + np.arange(len(states))
+        index += len(states)
+        for original in lifted[k]:
+            copy_index[original] = index
+            index += 1
+        x_position[controls] = index + np.arange(len(controls))
+        index += len(controls)
+        nx.append(len(states) + len(lifted[k]))
+        nu.append(len(controls))
+    # Rows: per stage, the gap rows (states of k+1, then the copy rows), then path rows.
+    row_source, row_scale, copies = [], [], []
+    offset = 0
+    for k in range(n_stages):
+        if k + 1 < n_stages:
+            n_gap = structure.nx[k + 1]
+            row_source += list(structure.g_order[offset : offset + n_gap])
+            row_scale += list(structure.g_scale[offset : offset + n_gap])
+            offset += n_gap
+            for original in lifted[k + 1]:
+                row_source.append(-1)
+                row_scale.append(1.0)
+                copies.append((copy_index[original], original))
+        n_path = structure.ng[k]
+        row_source += list(structure.g_order[offset : offset + n_path])
+        row_scale += list(structure.g_scale[offset : offset + n_path])
+        offset += n_path
+    hessian_map = np.empty((len(rows), 2), dtype=int)
+    for i, (r, c) in enumerate(zip(rows, cols)):
+        qr, qc = x_position[r], x_position[c]
+        if stage[r] == stage[c] - 1:
+            qr = copy_index[int(r)]
+        elif stage[c] == stage[r] - 1:
+            qc = copy_index[int(c)]
+        hessian_map[i] = (qr, qc)
+    return _QpLayout(
+        n_z=index, x_position=x_position, row_source=np.asarray(row_source, dtype=int),
+        row_scale=np.asarray(row_scale, dtype=float), copies=copies, hessian_map=hessian_map,
+        horizon=n_stages - 1, nx=nx, nu=nu, ng=list(structure.ng),
+    )
+
+
+def _merge(base: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(dict(out[key]), value)
+        else:
+            out[key] = value
+    return out
+

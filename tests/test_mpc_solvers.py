@@ -1,0 +1,116 @@
+"""The SQP / real-time-iteration MPC solver against IPOPT: same optimum when
+iterated to convergence, a standing-up closed loop in RTI mode, clear errors."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from layered_locomotion.config.layer import BuildContext
+from layered_locomotion.config.robot import FloatingMassRobot
+from layered_locomotion.config.scenario import ScenarioConfig
+from layered_locomotion.exceptions import SolverError
+from layered_locomotion.experiments.common import run_config_dict
+from layered_locomotion.experiments.fig1 import base_config
+from layered_locomotion.messages import CentroidalState
+from layered_locomotion.planning.footstep_planner import FootstepPlanner
+from layered_locomotion.planning.footstep_planner_config import FootstepPlannerConfig
+from layered_locomotion.registry import config_class
+from layered_locomotion.sim.centroidal import CentroidalSimulator
+
+ROBOT = FloatingMassRobot()
+
+
+def context(period_ticks: int = 100) -> BuildContext:
+    return BuildContext(robot=ROBOT, scenario=ScenarioConfig(), base_dt=0.001, period_ticks=period_ticks,
+                        rng=np.random.default_rng(0))
+
+
+@pytest.fixture(scope="module")
+def problem():
+    """A Fig. 1 problem (N = 12, Δ = 0.1 s) in single support: parameters and initial guess."""
+    planner = FootstepPlanner(FootstepPlannerConfig(), context())
+    plan = planner.initial_plan()
+    sim = CentroidalSimulator(config_class("sim", "centroidal")(), context(1))
+    state = sim.reset(plan=plan)
+    time = 1.2
+    centroidal = CentroidalState(
+        com_position=np.array([0.02, -0.03, 0.535]),
+        linear_momentum=ROBOT.mass * np.array([0.05, -0.1, 0.02]),
+        angular_momentum=ROBOT.mass * np.array([0.01, -0.02, 0.0]),
+    )
+    state = replace(state, tick=1200, time=time, centroidal=centroidal,
+                    contacts_active={"left_foot": False, "right_foot": True})
+    return plan, state, time
+
+
+def build(kind: str, **options):
+    return config_class("mpc", kind)(kind=kind, horizon_knots=12, knot_dt=0.1, **options).build(context())
+
+
+@pytest.mark.parametrize("kind", ["nominal"])  # stable: proxqp reports false infeasibility (docs/solvers.md)
+def test_sqp_converges_to_ipopt_optimum(kind, problem):
+    plan, state, time = problem
+    ipopt = build(kind)
+    parameters, reference = ipopt.parameters(state, plan, time=time)
+    parameters.update(ipopt.extra_parameters(state, reference, time=time))
+    guess = ipopt.initial_guess(parameters, time=time)
+    expected = ipopt.nlp.solve(parameters, initial_x=guess)
+    sqp = build(kind, solver="sqp", sqp={"max_iterations": 40, "tolerance": 1e-8,
+                                         "qp_options": {"proxqp": {"eps_abs": 1e-9}}})
+    result = sqp.nlp.solve(parameters, initial_x=guess)
+    assert result.stats.status == "converged"
+    assert abs(result.stats.cost - expected.stats.cost) <= 1e-4 * abs(expected.stats.cost)
+    np.testing.assert_allclose(result.x, expected.x, atol=1e-3)
+
+
+def test_rti_closed_loop_keeps_the_robot_up():
+    config = base_config("nominal", 12, 0.1)
+    result = run_config_dict(config, overrides=("mpc.solver=sqp_rti", "schedule.duration_s=4"))
+    assert result.completed and not result.fell
+    assert result.fallbacks["mpc"] == 0
+    com = result.log["com"]
+    assert np.max(np.abs(com[:, 2] - 0.53)) < 0.02
+
+
+def test_nan_parameters_raise_solver_error(problem):
+    plan, state, time = problem
+    mpc = build("nominal", solver="sqp_rti")
+    parameters, _ = mpc.parameters(state, plan, time=time)
+    guess = mpc.initial_guess(parameters, time=time)
+    parameters["com0"] = np.array([np.nan, 0.0, 0.5])
+    with pytest.raises(SolverError) as error:
+        mpc.nlp.solve(parameters, initial_x=guess)
+    assert error.value.problem == "nominal_mpc"
+
+
+def test_infeasible_qp_raises_solver_error():
+    from layered_locomotion.centroidal.nlp import NlpBuilder
+    from layered_locomotion.centroidal.sqp import SqpSettings
+
+    builder = NlpBuilder()
+    x = builder.variable("x", 2)
+    p = builder.parameter("p", 1)
+    builder.add_cost((x[0] - p) ** 2 + x[1] ** 2)
+    builder.constrain(x[0] + x[1], lower=1.0)
+    builder.constrain(x[0] + x[1], upper=0.0)
+    nlp = builder.build(solver="sqp_rti", options={}, name="infeasible", sqp=SqpSettings())
+    with pytest.raises(SolverError) as error:
+        nlp.solve({"p": 1.0}, initial_x=np.zeros(2))
+    assert error.value.status.startswith("qp_failed")
+
+
+def test_config_rejects_unknown_solver_options():
+    cls = config_class("mpc", "nominal")
+    with pytest.raises(ValueError, match="max_iteratons"):
+        cls(kind="nominal", solver="sqp", sqp={"max_iteratons": 3})
+    with pytest.raises(ValueError, match="nlpsol options"):
+        cls(kind="nominal", solver="sqp_rti", solver_options={"ipopt.print_level": 0})
+    with pytest.raises(ValueError, match="sqp_rti"):
+        cls(kind="nominal", solver="sqp_rti", sqp={"max_iterations": 5})
+    with pytest.raises(ValueError, match="qp_solver"):
+        cls(kind="nominal", solver="sqp", sqp={"qp_solver": "gurobi"})
+    config = cls(kind="nominal", solver="sqp_rti", sqp={"qp_solver": "osqp"})
+    assert config.sqp.qp_solver == "osqp" and config.nlpsol_options() == {}
