@@ -10,6 +10,9 @@ planner:
   kind: stand
 mpc:
   kind: stable
+  # The cost leaves internal forces between contacts free; a small weight on
+  # tangential forces makes them unique, so MuJoCo's forces match the MPC's.
+  weights: {force_tangential: 1.0}
   horizon_knots: 10
   knot_dt: 0.05
   # Measured feet sit a little into MuJoCo's soft floor: allow height deviations, or

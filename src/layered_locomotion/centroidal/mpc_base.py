@@ -59,6 +59,7 @@ class OcpMpc(CentroidalMpc):
                 force_symmetry=weights.force_symmetry,
                 force_rate=tuple(weights.force_rate),
                 force=weights.force,
+                force_tangential=weights.force_tangential,
             ),
         )
         self.extend(self.ocp, builder)

@@ -28,6 +28,7 @@ class MpcWeightsConfig(StrictModel):
     force_symmetry: float = Field(10.0, ge=0)
     force_rate: Vector3 = (10.0, 10.0, 10.0)
     force: float = Field(10.0, ge=0)
+    force_tangential: float = Field(0.0, ge=0)
 
 
 SQP_SOLVER_NAMES = ("sqp", "sqp_rti")

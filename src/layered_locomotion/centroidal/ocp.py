@@ -45,6 +45,9 @@ class OcpWeights:
         force_symmetry: corner-force deviation from the contact's mean corner force.
         force_rate: change of each corner force between knots, per axis.
         force: normal corner force deviation from the contact's share of the weight.
+        force_tangential: corner force components along the contact plane
+            (0 in the published controller; a small weight removes the
+            internal forces between contacts that the cost leaves free).
     """
 
     com: tuple[float, float, float] = (1.0, 1.0, 2000.0)
@@ -53,6 +56,7 @@ class OcpWeights:
     force_symmetry: float = 10.0
     force_rate: tuple[float, float, float] = (10.0, 10.0, 10.0)
     force: float = 10.0
+    force_tangential: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -232,3 +236,7 @@ class CentroidalOcp:
                     for axis in range(3):
                         b.add_cost(weights.force_rate[axis] * casadi.sumsqr(rate[axis, :]))
                 b.add_cost(weights.force * casadi.sumsqr(force[2, :] - share))
+                if weights.force_tangential > 0:
+                    for k in range(self.horizon):
+                        local = casadi.mtimes(self.rotation_at(name, k).T, force[:, k])
+                        b.add_cost(weights.force_tangential * casadi.sumsqr(local[:2]))
