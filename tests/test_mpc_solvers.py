@@ -3,47 +3,28 @@ iterated to convergence, a standing-up closed loop in RTI mode, clear errors."""
 
 from __future__ import annotations
 
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from layered_locomotion.config.layer import BuildContext
-from layered_locomotion.config.robot import FloatingMassRobot
-from layered_locomotion.config.scenario import ScenarioConfig
 from layered_locomotion.exceptions import SolverError
 from layered_locomotion.experiments.common import run_config_dict
 from layered_locomotion.experiments.fig1 import base_config
-from layered_locomotion.messages import CentroidalState
-from layered_locomotion.planning.footstep_planner import FootstepPlanner
-from layered_locomotion.planning.footstep_planner_config import FootstepPlannerConfig
 from layered_locomotion.registry import config_class
-from layered_locomotion.sim.centroidal import CentroidalSimulator
+from layered_locomotion.testing.problems import REDUCED_ROBOT, fig1_single_support, reduced_context
 
-ROBOT = FloatingMassRobot()
+ROBOT = REDUCED_ROBOT
 
 
 def context(period_ticks: int = 100) -> BuildContext:
-    return BuildContext(robot=ROBOT, scenario=ScenarioConfig(), base_dt=0.001, period_ticks=period_ticks,
-                        rng=np.random.default_rng(0))
+    return reduced_context(period_ticks)
 
 
 @pytest.fixture(scope="module")
 def problem():
     """A Fig. 1 problem (N = 12, Δ = 0.1 s) in single support: parameters and initial guess."""
-    planner = FootstepPlanner(FootstepPlannerConfig(), context())
-    plan = planner.initial_plan()
-    sim = CentroidalSimulator(config_class("sim", "centroidal")(), context(1))
-    state = sim.reset(plan=plan)
-    time = 1.2
-    centroidal = CentroidalState(
-        com_position=np.array([0.02, -0.03, 0.535]),
-        linear_momentum=ROBOT.mass * np.array([0.05, -0.1, 0.02]),
-        angular_momentum=ROBOT.mass * np.array([0.01, -0.02, 0.0]),
-    )
-    state = replace(state, tick=1200, time=time, centroidal=centroidal,
-                    contacts_active={"left_foot": False, "right_foot": True})
-    return plan, state, time
+    return fig1_single_support()
 
 
 def build(kind: str, **options):
