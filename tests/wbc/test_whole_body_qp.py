@@ -7,8 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import shared_robot
-
+from layered_locomotion.testing.models import robot_param
 from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
 from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
 
@@ -166,7 +165,7 @@ def _stepped(robot: str, **wbc_options):
     return wbc, plan, wbc.terms_builder.compute(q, v)
 
 
-@pytest.mark.parametrize("robot", ["aliengo", shared_robot("ergocub")])
+@pytest.mark.parametrize("robot", ["aliengo", robot_param("ergocub")])
 def test_fast_cost_assembly_equals_the_sum_of_tasks(robot):
     from layered_locomotion.messages import ContactPhase
     from layered_locomotion.wbc.qp_tasks import Task
@@ -200,7 +199,7 @@ def test_fast_cost_assembly_equals_the_sum_of_tasks(robot):
         assert np.allclose(block[4], rotation[:, 2])
 
 
-@pytest.mark.parametrize("robot", ["aliengo", shared_robot("ergocub")])
+@pytest.mark.parametrize("robot", ["aliengo", robot_param("ergocub")])
 def test_solution_satisfies_the_dynamics_and_holds_the_contacts(robot):
     sim, planner, wbc, state = layers(robot)
     plan = planner.step(state, tick=0, time=0.0)
@@ -221,7 +220,7 @@ def test_solution_satisfies_the_dynamics_and_holds_the_contacts(robot):
         assert np.allclose(acceleration, wanted, atol=1e-5)
 
 
-@pytest.mark.parametrize("robot", ["aliengo", shared_robot("ergocub")])
+@pytest.mark.parametrize("robot", ["aliengo", robot_param("ergocub")])
 def test_robot_terms_match_pinocchio_references(robot):
     import pinocchio as pin
 
