@@ -39,6 +39,10 @@ from layered_locomotion.messages import CentroidalReference, RobotState
 from layered_locomotion_plugins.mpc.stable.config import StableMpcConfig
 
 
+LYAPUNOV_ROW_SCALE = 100.0
+"""Scale of the V̇-decrease row (its coefficients are ~1e-3..1e-1 otherwise)."""
+
+
 class StableMpc(OcpMpc):
     """Adaptive centroidal MPC with stability constraints."""
 
@@ -69,7 +73,10 @@ class StableMpc(OcpMpc):
         if config.soft_constraints:
             slack_lyapunov = builder.variable("slack/lyapunov", 1, len(knots))
             builder.constrain(slack_lyapunov, lower=0.0)
-            builder.add_cost(config.slack_weight * casadi.sum2(slack_lyapunov))
+            # The decrease row is scaled by LYAPUNOV_ROW_SCALE and its slack with
+            # it (cost weight divided by the scale): the same problem, but row
+            # coefficients of order one for the QP solvers.
+            builder.add_cost(config.slack_weight / LYAPUNOV_ROW_SCALE * casadi.sum2(slack_lyapunov))
             if config.angular_momentum_constraint != "none":
                 slack_momentum = builder.variable("slack/angular_momentum", 1, len(knots))
                 builder.constrain(slack_momentum, lower=0.0)
@@ -80,7 +87,7 @@ class StableMpc(OcpMpc):
             )
             u_n = adaptive_feedback(errors, self.acc_ref[:, k], theta_hat, k1, k2, ops=ops)
             nu = ocp.total_force(k) - u_n
-            decrease = lyapunov_rate(errors, nu, k1, k2, ops=ops)
+            decrease = LYAPUNOV_ROW_SCALE * lyapunov_rate(errors, nu, k1, k2, ops=ops)
             if slack_lyapunov is not None:
                 decrease = decrease - slack_lyapunov[0, index]
             builder.constrain(decrease, upper=0.0)
