@@ -228,6 +228,16 @@ class RobotModel:
 
     # ------------------------------------------------------------------ contacts
 
+    def editable_spec(self) -> mujoco.MjSpec:
+        """A fresh spec of this robot's MuJoCo scene (robot, floor, contact
+        geoms, motors with this model's torque limits), for adding scenario
+        elements before compiling."""
+        spec = _read_spec(self.model_file, self.pin_model)
+        actuation = _scene_edits(spec, self.description, self.model_file, list(self.joint_names))
+        limits = dict(zip(self.joint_names, (float(x) for x in self.torque_limits)))
+        mujoco_scene.set_motors(spec, list(self.joint_names), limits, existing=actuation.kept)
+        return spec
+
     def corners(self) -> dict[str, FloatArray]:
         """Contact name -> corners in the contact frame [m], shape ``(n, 3)``
         (the interface of ``layered_locomotion.config.robot.robot_corners``)."""
@@ -277,15 +287,33 @@ def _build_pinocchio(model_file: ModelFile) -> pin.Model:
         raise ModelError(f"Pinocchio cannot load {model_file.path}: {exc}") from exc
 
 
-def _finish_mujoco(
-    spec: mujoco.MjSpec,
-    description: RobotDescription,
-    model_file: ModelFile,
-    joint_names: list[str],
-    *,
-    default_limits: dict[str, float],
-) -> tuple[mujoco.MjModel, dict[str, float]]:
-    """Apply the common scene edits to ``spec``, compile it, return it and the torque limits."""
+def _read_spec(model_file: ModelFile, pin_model: pin.Model | None) -> mujoco.MjSpec:
+    """The model file as an editable MuJoCo spec (URDF joints in the order of
+    ``pin_model``, which URDF files need)."""
+    if model_file.format is ModelFormat.URDF:
+        joint_order = [
+            f.name for f in pin_model.frames if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
+        ]
+        spec = mjspec_from_urdf(
+            model_file.path,
+            joint_order=joint_order,
+            package_dirs=model_file.package_dirs,
+            root_body=model_file.root_body,
+        ).spec
+        if not model_file.keep_collision_meshes:
+            mujoco_scene.disable_robot_collisions(spec)
+        return spec
+    try:
+        return mujoco.MjSpec.from_file(str(model_file.path))
+    except Exception as exc:  # MuJoCo raises ValueError with the parser message
+        raise ModelError(f"MuJoCo cannot read MJCF {model_file.path}: {exc}") from exc
+
+
+def _scene_edits(
+    spec: mujoco.MjSpec, description: RobotDescription, model_file: ModelFile, joint_names: list[str]
+) -> mujoco_scene.JointActuation:
+    """The edits every scene of the robot gets (contacts, floor, actuators);
+    returns what was found of the model's own actuators."""
     # Fused bodies would vanish as frames, and an aligned free body would no longer
     # have Pinocchio's root frame.
     spec.compiler.fusestatic = False
@@ -296,7 +324,19 @@ def _finish_mujoco(
     compare_joint_names(spec_joints, joint_names, path=model_file.path)
     mujoco_scene.add_contact_geoms(spec, description.contacts, friction=description.friction)
     mujoco_scene.ensure_floor(spec, friction=description.friction)
-    actuation = mujoco_scene.prepare_actuators(spec, joint_names, replace=description.replace_actuators)
+    return mujoco_scene.prepare_actuators(spec, joint_names, replace=description.replace_actuators)
+
+
+def _finish_mujoco(
+    spec: mujoco.MjSpec,
+    description: RobotDescription,
+    model_file: ModelFile,
+    joint_names: list[str],
+    *,
+    default_limits: dict[str, float],
+) -> tuple[mujoco.MjModel, dict[str, float]]:
+    """Apply the scene edits to ``spec``, compile it, return it and the torque limits."""
+    actuation = _scene_edits(spec, description, model_file, joint_names)
     fallback = {**default_limits, **actuation.model_limits}
     limits = expand_per_joint(
         description.torque_limits,
@@ -316,34 +356,19 @@ def _load_urdf(description: RobotDescription, model_file: ModelFile) -> _Models:
     parse_urdf(model_file.path)  # a clear ModelError for malformed XML, before Pinocchio's
     pin_model = _build_pinocchio(model_file)
     joint_names = check_pinocchio_floating_base(pin_model, path=model_file.path)
-    joint_order = [
-        f.name for f in pin_model.frames if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
-    ]
-    urdf_spec = mjspec_from_urdf(
-        model_file.path,
-        joint_order=joint_order,
-        package_dirs=model_file.package_dirs,
-        root_body=model_file.root_body,
-    )
-    if not model_file.keep_collision_meshes:
-        mujoco_scene.disable_robot_collisions(urdf_spec.spec)
+    spec = _read_spec(model_file, pin_model)
     effort = np.asarray(pin_model.effortLimit)
     # URDF <limit effort> is the default torque limit; 0 means "not given".
     urdf_limits = {
         name: float(effort[pin_model.idx_vs[pin_model.getJointId(name)]]) or np.inf for name in joint_names
     }
-    mj_model, limits = _finish_mujoco(
-        urdf_spec.spec, description, model_file, joint_names, default_limits=urdf_limits
-    )
+    mj_model, limits = _finish_mujoco(spec, description, model_file, joint_names, default_limits=urdf_limits)
     check_floating_base_structure(mj_model, pin_model, path=model_file.path)
     return _Models(mj_model, pin_model, joint_names, limits)
 
 
 def _load_mjcf(description: RobotDescription, model_file: ModelFile) -> _Models:
-    try:
-        spec = mujoco.MjSpec.from_file(str(model_file.path))
-    except Exception as exc:  # MuJoCo raises ValueError with the parser message
-        raise ModelError(f"MuJoCo cannot read MJCF {model_file.path}: {exc}") from exc
+    spec = _read_spec(model_file, None)  # parse errors before Pinocchio's
     pin_model = _build_pinocchio(model_file)
     joint_names = check_pinocchio_floating_base(pin_model, path=model_file.path)
     mj_model, limits = _finish_mujoco(spec, description, model_file, joint_names, default_limits={})

@@ -17,9 +17,7 @@ import numpy as np
 from layered_locomotion.config.scenario import PayloadConfig, TerrainConfig
 from layered_locomotion.exceptions import ConfigError, ModelError
 from layered_locomotion.terrain import terrain_boxes
-from layered_locomotion.robots import RobotModel, mujoco_scene
-from layered_locomotion.robots.sources import ModelFormat
-from layered_locomotion.robots.urdf_to_mjcf import mjspec_from_urdf
+from layered_locomotion.robots import RobotModel
 
 TERRAIN_BODY = "terrain"
 PAYLOAD_BODY = "payload"
@@ -28,39 +26,7 @@ _TERRAIN_RGBA = (0.55, 0.6, 0.65, 1.0)
 
 def robot_spec(robot: RobotModel) -> mujoco.MjSpec:
     """A fresh, editable spec of ``robot``'s MuJoCo model (robot, floor, motors)."""
-    description, model_file = robot.description, robot.model_file
-    joint_names = list(robot.joint_names)
-    try:
-        if model_file.format is ModelFormat.URDF:
-            import pinocchio as pin
-
-            joint_order = [
-                f.name
-                for f in robot.pin_model.frames
-                if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
-            ]
-            spec = mjspec_from_urdf(
-                model_file.path,
-                joint_order=joint_order,
-                package_dirs=model_file.package_dirs,
-                root_body=model_file.root_body,
-            ).spec
-            if not model_file.keep_collision_meshes:
-                mujoco_scene.disable_robot_collisions(spec)
-        else:
-            spec = mujoco.MjSpec.from_file(str(model_file.path))
-    except ModelError:
-        raise
-    except Exception as exc:  # MuJoCo parser errors
-        raise ModelError(f"MuJoCo cannot read {model_file.path}: {exc}") from exc
-    spec.compiler.fusestatic = False
-    spec.compiler.alignfree = False
-    mujoco_scene.add_contact_geoms(spec, description.contacts, friction=description.friction)
-    mujoco_scene.ensure_floor(spec, friction=description.friction)
-    actuation = mujoco_scene.prepare_actuators(spec, joint_names, replace=description.replace_actuators)
-    limits = dict(zip(joint_names, (float(x) for x in robot.torque_limits)))
-    mujoco_scene.set_motors(spec, joint_names, limits, existing=actuation.kept)
-    return spec
+    return robot.editable_spec()
 
 
 def root_body_name(robot: RobotModel) -> str:
