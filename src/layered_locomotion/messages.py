@@ -9,6 +9,7 @@ consumer can tell how old it is.
 from __future__ import annotations
 
 import bisect
+import math
 from fractions import Fraction
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -28,6 +29,24 @@ def _frozen_array(value: object, *, shape: tuple[int, ...] | None = None) -> np.
         raise ValueError(f"expected shape {shape}, got {array.shape}")
     array.setflags(write=False)
     return array
+
+
+# --------------------------------------------------------------------------- knots
+
+
+def whole_knots(elapsed_s: float | Fraction, knot_dt: float) -> int:
+    """Whole knots of ``knot_dt`` [s] in ``elapsed_s`` [s], floored exactly
+    (floats are read as their shortest decimal, never rounded)."""
+    elapsed = elapsed_s if isinstance(elapsed_s, Fraction) else Fraction(str(elapsed_s))
+    return math.floor(elapsed / Fraction(str(knot_dt)))
+
+
+def shift_knots(array: np.ndarray, knots: int, *, axis: int = 0) -> np.ndarray:
+    """``array`` advanced by ``knots`` along ``axis``, the last knot repeated."""
+    if knots <= 0:
+        return array
+    count = array.shape[axis]
+    return np.take(array, np.minimum(np.arange(count) + knots, count - 1), axis=axis)
 
 
 # --------------------------------------------------------------------------- contacts
@@ -317,8 +336,7 @@ class MpcSolution:
             tick: current scheduler tick.
             base_dt: scheduler base period [s].
         """
-        elapsed = Fraction(tick - self.tick) * Fraction(str(base_dt))
-        index = int(elapsed / Fraction(str(self.knot_dt)))
+        index = whole_knots(Fraction(tick - self.tick) * Fraction(str(base_dt)), self.knot_dt)
         return min(max(index, 0), self.horizon - 1)
 
     def total_force(self, knot: int = 0) -> np.ndarray:

@@ -19,7 +19,7 @@ from layered_locomotion.centroidal.ocp import GRAVITY_NORM, CentroidalOcp, OcpCo
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import robot_corners
 from layered_locomotion.interfaces.mpc import CentroidalMpc
-from layered_locomotion.messages import MpcSolution, PlannerOutput, RobotState
+from layered_locomotion.messages import MpcSolution, PlannerOutput, RobotState, shift_knots, whole_knots
 
 
 def robot_contacts(robot: Any) -> list[OcpContact]:
@@ -136,13 +136,8 @@ class OcpMpc(CentroidalMpc):
         """Previous solution shifted by the knots elapsed, else the reference."""
         if self.config.warm_start and self._last_result is not None:
             elapsed = Fraction(str(time)) - Fraction(str(self._last_result_time))
-            shift = int(elapsed / Fraction(str(self.knot_dt)))
-            shifted = {}
-            for name, value in self._last_result.values.items():
-                columns = value.shape[1]
-                index = np.minimum(np.arange(columns) + shift, columns - 1)
-                shifted[name] = value[:, index]
-            guess = shifted
+            shift = whole_knots(elapsed, self.knot_dt)
+            guess = {name: shift_knots(value, shift, axis=1) for name, value in self._last_result.values.items()}
         else:
             guess = {
                 "com": parameters["com_ref"],

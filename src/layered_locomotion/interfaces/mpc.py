@@ -9,7 +9,14 @@ from fractions import Fraction
 import numpy as np
 
 from layered_locomotion.exceptions import SolverError
-from layered_locomotion.messages import MpcSolution, PlannerOutput, RobotState, SolverStats
+from layered_locomotion.messages import (
+    MpcSolution,
+    PlannerOutput,
+    RobotState,
+    SolverStats,
+    shift_knots,
+    whole_knots,
+)
 
 
 def shift_solution(previous: MpcSolution, *, knots: int, tick: int, status: str) -> MpcSolution:
@@ -24,11 +31,7 @@ def shift_solution(previous: MpcSolution, *, knots: int, tick: int, status: str)
     """
 
     def shift(array: np.ndarray) -> np.ndarray:
-        if knots <= 0:
-            return array
-        last = array.shape[0] - 1
-        index = np.minimum(np.arange(array.shape[0]) + knots, last)
-        return array[index]
+        return shift_knots(array, knots)
 
     return replace(
         previous,
@@ -77,7 +80,7 @@ class CentroidalMpc(ABC):
             if self._previous is None:
                 raise
             elapsed = Fraction(str(time)) - Fraction(str(self._previous_time))
-            knots = int(elapsed / Fraction(str(self._previous.knot_dt)))  # floor, exact
+            knots = whole_knots(elapsed, self._previous.knot_dt)
             solution = shift_solution(self._previous, knots=knots, tick=tick, status=error.status)
             self.fallback_count += 1
             # Keep the time origin of the solution we shifted from.
