@@ -12,6 +12,7 @@ from layered_locomotion.config.layer import StrictModel
 from layered_locomotion.config.robot import Vector3
 from layered_locomotion.exceptions import ConfigError, InfeasibleRequestError
 from layered_locomotion.messages import ContactPhase, ContactPlan
+from layered_locomotion.rotations import yaw_rotation
 
 BUILTIN_PREFIX = "builtin:"
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -81,11 +82,6 @@ def load_footsteps(reference: str) -> FootstepList:
         return FootstepList.model_validate(yaml.safe_load(path.read_text()))
     except (yaml.YAMLError, ValidationError) as error:
         raise ConfigError(f"invalid footsteps file {str(path)!r}: {error}") from None
-
-
-def yaw_rotation(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def contact_plan_from_footsteps(footsteps: FootstepList, corners: dict[str, np.ndarray]) -> ContactPlan:

@@ -12,13 +12,13 @@ from layered_locomotion.config.robot import robot_corners
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.planner import TrajectoryPlanner
 from layered_locomotion.messages import GRAVITY, ContactPhase, ContactPlan, PlannerOutput, RobotState
-from layered_locomotion.planning.footsteps import yaw_rotation
 from layered_locomotion.planning.gait import TROT_OFFSETS, PeriodicGait
 from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
 from layered_locomotion.planning.quintic import QuinticSpline
 from layered_locomotion.planning.swing import SwingTrajectory
 from layered_locomotion.planning.velocity_reference import VelocityCommandTrajectory
-from layered_locomotion.terrain import TerrainHeight, terrain_boxes
+from layered_locomotion.rotations import yaw_rotation
+from layered_locomotion.terrain import TerrainHeight, terrain_boxes, terrain_rng
 
 GAIT_OFFSETS = {"trot": TROT_OFFSETS}
 
@@ -36,8 +36,8 @@ def planner_terrain(terrain) -> TerrainHeight:
     terrains (random terrain without a seed is unknown to the planner: flat)."""
     if getattr(terrain, "seed", 0) is None:
         return TerrainHeight([])
-    seed = getattr(terrain, "seed", None)
-    return TerrainHeight(terrain_boxes(terrain, np.random.default_rng(seed if seed is not None else 0)))
+    # Seeded or deterministic: the generator given here is never drawn from.
+    return TerrainHeight(terrain_boxes(terrain, terrain_rng(terrain, np.random.default_rng(0))))
 
 
 class GaitPlanner(TrajectoryPlanner):
@@ -62,7 +62,7 @@ class GaitPlanner(TrajectoryPlanner):
             duty_factor=config.duty_factor,
             start_time=config.start_time,
         )
-        self.terrain = planner_terrain(context.scenario.terrain) if hasattr(context.scenario, "terrain") else TerrainHeight([])
+        self.terrain = planner_terrain(context.scenario.terrain)
         self._hips: dict[str, np.ndarray] = {}
         self._lift_off: dict[str, tuple[float, np.ndarray]] = {}
         self._height: QuinticSpline | None = None

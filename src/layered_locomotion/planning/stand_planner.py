@@ -19,6 +19,7 @@ from layered_locomotion.messages import (
     RobotState,
 )
 from layered_locomotion.planning.stand_planner_config import StandPlannerConfig
+from layered_locomotion.rotations import yaw_only
 
 
 class ConstantCom(ComTrajectory):
@@ -32,15 +33,6 @@ class ConstantCom(ComTrajectory):
         n = len(times)
         zeros = np.zeros((n, 3))
         return CentroidalReference(times, np.tile(self.position, (n, 1)), zeros, zeros, zeros)
-
-
-def yaw_only(rotation: np.ndarray) -> np.ndarray:
-    """The rotation about world z with the same heading as ``rotation``: the
-    contact frame of a foot on flat ground (a point foot's body frame tilts
-    with the leg, the ground does not)."""
-    yaw = np.arctan2(rotation[1, 0], rotation[0, 0])
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class StandPlanner(TrajectoryPlanner):

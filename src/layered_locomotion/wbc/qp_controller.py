@@ -47,7 +47,7 @@ from layered_locomotion.config.robot import ModelRobot
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.wbc import WholeBodyController
 from layered_locomotion.messages import GRAVITY, ContactPhase, MpcSolution, PlannerOutput, RobotState, WbcCommand
-from layered_locomotion.planning.stand_planner import yaw_only
+from layered_locomotion.rotations import yaw_only
 from layered_locomotion.wbc.qp_config import WholeBodyQpConfig
 from layered_locomotion.wbc.qp_model import RobotTerms, RobotTermsBuilder
 from layered_locomotion.wbc.qp_tasks import (
