@@ -9,21 +9,15 @@ import numpy as np
 import pytest
 
 from layered_locomotion.centroidal.stability import adaptive_feedback, lyapunov_rate, tracking_errors
-from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.stack import config_from_dict
 from layered_locomotion.messages import CentroidalState
-from layered_locomotion.registry import config_class
-from layered_locomotion.testing.problems import REDUCED_ROBOT, fig1_single_support, reduced_context
-from layered_locomotion.scheduler import Stack, build_stack
+from layered_locomotion.testing.problems import REDUCED_ROBOT, build_reduced_mpc, fig1_single_support
+from layered_locomotion.scheduler import Stack, build_stack, layer_context
 from layered_locomotion.sim.centroidal import CentroidalSimulator
 from layered_locomotion.testing.checks import max_contact_box_violation, max_cone_violation
 
 ROBOT = REDUCED_ROBOT
 MU = ROBOT.friction
-
-
-def context(period_ticks: int = 100) -> BuildContext:
-    return reduced_context(period_ticks)
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +27,7 @@ def walking():
 
 
 def build(kind: str, **options):
-    return config_class("mpc", kind)(kind=kind, horizon_knots=10, knot_dt=0.1, **options).build(context())
+    return build_reduced_mpc(kind, horizon_knots=10, **options)
 
 
 @pytest.mark.parametrize("kind", ["nominal", "stable"])
@@ -139,8 +133,7 @@ def test_loop_survives_real_solver_failures_and_counts_them():
         "schedule": {"rates": {"planner": 10, "mpc": 10, "wbc": 1000, "sim": 1000}, "duration_s": 0.8},
     })
     built = build_stack(config)
-    sim = GlitchingSim(config.sim, BuildContext(robot=config.robot, scenario=config.scenario, base_dt=0.001,
-                                                period_ticks=1, rng=np.random.default_rng(0)))
+    sim = GlitchingSim(config.sim, layer_context(config, "sim", np.random.default_rng(0)))
     stack = Stack(config=config, planner=built.planner, mpc=built.mpc, wbc=built.wbc, sim=sim)
     result = stack.run()
     assert result.completed and result.success

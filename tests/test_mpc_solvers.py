@@ -7,18 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.exceptions import SolverError
 from layered_locomotion.experiments.common import run_config_dict
 from layered_locomotion.experiments.fig1 import base_config
 from layered_locomotion.registry import config_class
-from layered_locomotion.testing.problems import REDUCED_ROBOT, fig1_single_support, reduced_context
+from layered_locomotion.testing.problems import REDUCED_ROBOT, build_reduced_mpc, fig1_single_support
 
 ROBOT = REDUCED_ROBOT
-
-
-def context(period_ticks: int = 100) -> BuildContext:
-    return reduced_context(period_ticks)
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +23,7 @@ def problem():
 
 
 def build(kind: str, **options):
-    return config_class("mpc", kind)(kind=kind, horizon_knots=12, knot_dt=0.1, **options).build(context())
+    return build_reduced_mpc(kind, horizon_knots=12, **options)
 
 
 @pytest.mark.parametrize("kind", ["nominal"])  # stable: proxqp reports false infeasibility (docs/solvers.md)

@@ -47,3 +47,11 @@ def fig1_single_support() -> MpcProblem:
     state = replace(state, tick=1200, time=time, centroidal=centroidal,
                     contacts_active={"left_foot": False, "right_foot": True})
     return MpcProblem(plan, state, time)
+
+
+def build_reduced_mpc(kind: str, *, horizon_knots: int, knot_dt: float = 0.1, **options):
+    """An installed MPC plugin of ``kind`` built for the reduced model, MPC at 10 Hz."""
+    from layered_locomotion.registry import config_class
+
+    config = config_class("mpc", kind)(kind=kind, horizon_knots=horizon_knots, knot_dt=knot_dt, **options)
+    return config.build(reduced_context())
