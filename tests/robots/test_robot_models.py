@@ -365,19 +365,18 @@ def test_invalid_description_names_the_field(tmp_path):
         load_robot(path)
 
 
-def test_malformed_mjcf(tmp_path):
-    xml = tmp_path / "broken.xml"
-    xml.write_text("<mujoco><worldbody><body name='a'></worldbody>")
-    path = _write_description(tmp_path, source={"kind": "mjcf", "path": str(xml)})
-    with pytest.raises(ModelError, match="broken.xml"):
-        load_robot(path)
-
-
-def test_malformed_urdf(tmp_path):
-    urdf = tmp_path / "broken.urdf"
-    urdf.write_text("<robot name='r'><link name='base'></robot>")
-    path = _write_description(tmp_path, source={"kind": "urdf", "path": str(urdf)})
-    with pytest.raises(ModelError, match="broken.urdf"):
+@pytest.mark.parametrize(
+    ("kind", "file_name", "text"),
+    [
+        ("mjcf", "broken.xml", "<mujoco><worldbody><body name='a'></worldbody>"),
+        ("urdf", "broken.urdf", "<robot name='r'><link name='base'></robot>"),
+    ],
+)
+def test_malformed_model_file(tmp_path, kind, file_name, text):
+    model = tmp_path / file_name
+    model.write_text(text)
+    path = _write_description(tmp_path, source={"kind": kind, "path": str(model)})
+    with pytest.raises(ModelError, match=file_name):
         load_robot(path)
 
 
