@@ -219,7 +219,7 @@ class Stack:
             error = f"unexpected {type(failure).__name__} at {where.filename}:{where.lineno}: {failure}"
         finally:
             self.sim.close()
-        fallbacks["wbc"] += getattr(self.wbc, "fallback_count", 0)
+        fallbacks["wbc"] += self.wbc.fallback_count  # failures the controller handled itself
         completed = error is None and not (fell and stop_on_fall) and tick == n_ticks
         return RunResult(
             success=completed and not fell,
