@@ -10,6 +10,8 @@ planner:
   kind: stand
 mpc:
   kind: stable
+  # Real-time iteration (one SQP step per call, PIQP QPs): ~9 ms per solve here.
+  solver: sqp_rti
   # The cost leaves internal forces between contacts free; a small weight on
   # tangential forces makes them unique, so MuJoCo's forces match the MPC's.
   weights: {force_tangential: 1.0}

@@ -26,20 +26,47 @@ def build(kind: str, **options):
     return build_reduced_mpc(kind, horizon_knots=12, **options)
 
 
-@pytest.mark.parametrize("kind", ["nominal"])  # stable: proxqp reports false infeasibility (docs/solvers.md)
-def test_sqp_converges_to_ipopt_optimum(kind, problem):
+SQP_CASES = {
+    # stable with proxqp: false infeasibility reports (docs/solvers.md)
+    "nominal-proxqp": ("nominal", {"qp_solver": "proxqp", "qp_options": {"proxqp": {"eps_abs": 1e-9}}}),
+    "nominal-piqp": ("nominal", {"qp_solver": "piqp", "qp_options": {"eps_abs": 1e-10, "eps_rel": 1e-10}}),
+    # stable: converges only with the line search (linearly: a looser tolerance)
+    "stable-piqp": ("stable", {"qp_solver": "piqp", "tolerance": 1e-5, "max_iterations": 200}),
+    # the exact Hessian uses the QP's multipliers: checks their sign convention
+    "nominal-piqp-exact": ("nominal", {"qp_solver": "piqp", "hessian": "exact",
+                                       "qp_options": {"eps_abs": 1e-10, "eps_rel": 1e-10}}),
+}
+
+
+@pytest.mark.parametrize("case", list(SQP_CASES))
+def test_sqp_converges_to_ipopt_optimum(case, problem):
+    kind, sqp_options = SQP_CASES[case]
     plan, state, time = problem
     ipopt = build(kind)
     parameters, reference = ipopt.parameters(state, plan, time=time)
     parameters.update(ipopt.extra_parameters(state, reference, time=time))
     guess = ipopt.initial_guess(parameters, time=time)
     expected = ipopt.nlp.solve(parameters, initial_x=guess)
-    sqp = build(kind, solver="sqp", sqp={"max_iterations": 40, "tolerance": 1e-8,
-                                         "qp_options": {"proxqp": {"eps_abs": 1e-9}}})
+    sqp = build(kind, solver="sqp", sqp={"max_iterations": 40, "tolerance": 1e-8} | sqp_options)
     result = sqp.nlp.solve(parameters, initial_x=guess)
     assert result.stats.status == "converged"
     assert abs(result.stats.cost - expected.stats.cost) <= 1e-4 * abs(expected.stats.cost)
     np.testing.assert_allclose(result.x, expected.x, atol=1e-3)
+
+
+def test_full_steps_leave_the_stable_problem_infeasible(problem):
+    # Why the line search is on by default: without it the Gauss-Newton steps
+    # on the bilinear V̇ rows never reach a feasible point.
+    plan, state, time = problem
+    mpc = build("stable", solver="sqp", sqp={"max_iterations": 30, "line_search": False})
+    parameters, reference = mpc.parameters(state, plan, time=time)
+    parameters.update(mpc.extra_parameters(state, reference, time=time))
+    result = mpc.nlp.solve(parameters, initial_x=mpc.initial_guess(parameters, time=time))
+    searched = build("stable", solver="sqp", sqp={"max_iterations": 100})
+    good = searched.nlp.solve(parameters, initial_x=searched.initial_guess(parameters, time=time))
+    violation = mpc.nlp.sqp._violation(result.x, mpc.nlp.pack_parameters(parameters))[1]
+    violation_searched = searched.nlp.sqp._violation(good.x, searched.nlp.pack_parameters(parameters))[1]
+    assert violation > 1.0 and violation_searched < 1e-4
 
 
 def test_rti_closed_loop_keeps_the_robot_up():
@@ -62,7 +89,8 @@ def test_nan_parameters_raise_solver_error(problem):
     assert error.value.problem == "nominal_mpc"
 
 
-def test_infeasible_qp_raises_solver_error():
+@pytest.mark.parametrize("qp_solver", ["proxqp", "piqp"])
+def test_infeasible_qp_raises_solver_error(qp_solver):
     from layered_locomotion.centroidal.nlp import NlpBuilder
     from layered_locomotion.centroidal.sqp import SqpSettings
 
@@ -72,7 +100,7 @@ def test_infeasible_qp_raises_solver_error():
     builder.add_cost((x[0] - p) ** 2 + x[1] ** 2)
     builder.constrain(x[0] + x[1], lower=1.0)
     builder.constrain(x[0] + x[1], upper=0.0)
-    nlp = builder.build(solver="sqp_rti", options={}, name="infeasible", sqp=SqpSettings())
+    nlp = builder.build(solver="sqp_rti", options={}, name="infeasible", sqp=SqpSettings(qp_solver=qp_solver))
     with pytest.raises(SolverError) as error:
         nlp.solve({"p": 1.0}, initial_x=np.zeros(2))
     assert error.value.status.startswith("qp_failed")

@@ -9,6 +9,7 @@ consumer can tell how old it is.
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from fractions import Fraction
 from dataclasses import dataclass, field
@@ -39,6 +40,12 @@ def whole_knots(elapsed_s: float | Fraction, knot_dt: float) -> int:
     (floats are read as their shortest decimal, never rounded)."""
     elapsed = elapsed_s if isinstance(elapsed_s, Fraction) else Fraction(str(elapsed_s))
     return math.floor(elapsed / Fraction(str(knot_dt)))
+
+
+@functools.lru_cache(maxsize=64)
+def _knots_per_tick(base_dt: float, knot_dt: float) -> Fraction:
+    """``base_dt / knot_dt`` exactly (read as decimals); cached: called every tick."""
+    return Fraction(str(base_dt)) / Fraction(str(knot_dt))
 
 
 def shift_knots(array: np.ndarray, knots: int, *, axis: int = 0) -> np.ndarray:
@@ -336,7 +343,8 @@ class MpcSolution:
             tick: current scheduler tick.
             base_dt: scheduler base period [s].
         """
-        index = whole_knots(Fraction(tick - self.tick) * Fraction(str(base_dt)), self.knot_dt)
+        ratio = _knots_per_tick(base_dt, self.knot_dt)
+        index = ((tick - self.tick) * ratio.numerator) // ratio.denominator
         return min(max(index, 0), self.horizon - 1)
 
     def total_force(self, knot: int = 0) -> np.ndarray:

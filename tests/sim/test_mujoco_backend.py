@@ -76,6 +76,22 @@ def test_fall_on_the_side_is_detected():
     assert state.fallen
 
 
+@pytest.mark.parametrize("fraction, detected", [(0.5, True), (0.0, False)])
+def test_collapse_without_collision_meshes_is_a_fall(fraction, detected):
+    # G1 from URDF keeps only its foot boxes colliding: with no torques it
+    # crumples onto its feet and sinks through the floor without any non-foot
+    # contact; only the CoM-height rule sees it.
+    sim = build_layer(stack_dict("g1"), "sim", joint_pd=False, fall_height_fraction=fraction)
+    state = sim.reset()
+    lowest, fallen = np.inf, False
+    for tick in range(600):
+        state = sim.step(PASSIVE, tick=tick, time=tick * sim.base_dt)
+        lowest = min(lowest, state.centroidal.com_position[2])
+        fallen = fallen or state.fallen
+    assert lowest < 0.3  # it did collapse (nominal CoM height ~0.69 m)
+    assert fallen is detected
+
+
 @pytest.mark.parametrize(
     "scenario, path",
     [

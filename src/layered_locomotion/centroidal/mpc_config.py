@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field, NonNegativeFloat, PositiveFloat, PositiveInt, model_validator
+from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt, model_validator
 
 from layered_locomotion.config.layer import LayerConfig, StrictModel
 from layered_locomotion.config.robot import Vector3
@@ -48,8 +48,9 @@ class SqpOptionsConfig(StrictModel):
             ``exact`` (Lagrangian Hessian; may be indefinite).
         regularization: ρ added to the Hessian's diagonal (proximal damping of
             the step; the solution is unchanged).
-        qp_solver: ``casadi.conic`` plugin: ``proxqp`` (default: fastest and
-            robust here), ``osqp``, ``hpipm`` (stage-wise Riccati on the layout
+        qp_solver: ``piqp`` (default: PIQP called directly, persistent
+            factorisation; ``qp_options`` are PIQP settings), or a
+            ``casadi.conic`` plugin: ``proxqp``, ``osqp``, ``hpipm`` (stage-wise Riccati on the layout
             detected from the problem; slow in the casadi 3.8.2 wheel),
             ``qpoases``, ``daqp``, ``qrqp``, ``highs``.
         qp_options: options merged into the ``conic`` options (e.g.
@@ -57,16 +58,23 @@ class SqpOptionsConfig(StrictModel):
         require_convergence: ``sqp`` raises ``SolverError`` (the MPC then falls
             back) when ``max_iterations`` is reached before ``tolerance``.
         jit: JIT-compile the derivative Functions with the system C compiler.
+        line_search: backtrack each step on an ℓ1 merit function (Armijo);
+            without it the full QP step is taken. The stable MPC's V̇ rows are
+            bilinear: full Gauss-Newton steps leave them violated by orders of
+            magnitude and the iteration does not converge (docs/solvers.md).
+        line_search_backtracks: at most this many halvings per step.
     """
 
     max_iterations: PositiveInt = 20
     tolerance: PositiveFloat = 1e-6
     hessian: Literal["gauss_newton", "exact"] = "gauss_newton"
     regularization: NonNegativeFloat = 1e-6
-    qp_solver: Literal["proxqp", "hpipm", "osqp", "qpoases", "daqp", "qrqp", "highs"] = "proxqp"
+    qp_solver: Literal["piqp", "proxqp", "hpipm", "osqp", "qpoases", "daqp", "qrqp", "highs"] = "piqp"
     qp_options: dict[str, Any] = Field(default_factory=dict)
     require_convergence: bool = False
     jit: bool = False
+    line_search: bool = True
+    line_search_backtracks: NonNegativeInt = 6
 
 
 class CentroidalMpcConfig(LayerConfig):

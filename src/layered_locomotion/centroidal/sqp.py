@@ -38,7 +38,11 @@ import casadi
 import numpy as np
 
 from layered_locomotion.centroidal.ocp_structure import OcpStructure, detect_structure
+from layered_locomotion.centroidal.piqp_qp import QpSolution
 from layered_locomotion.exceptions import ConfigError, SolverError
+
+ARMIJO = 1e-4
+"""Sufficient-decrease fraction of the line search."""
 
 STRUCTURED_QP_SOLVERS = ("hpipm",)
 """``conic`` plugins that need the stage-wise layout."""
@@ -52,16 +56,19 @@ class SqpSettings:
     tolerance: float = 1e-6
     hessian: str = "gauss_newton"
     regularization: float = 1e-6
-    qp_solver: str = "proxqp"
+    qp_solver: str = "piqp"
     qp_options: dict[str, Any] = field(default_factory=dict)
     require_convergence: bool = False
     jit: bool = False
+    line_search: bool = True
+    line_search_backtracks: int = 6
 
 
 @dataclass
 class SqpOutput:
     """Result of one :meth:`SqpSolver.solve`: primal, multipliers of ``g``,
-    cost, iterations used, status and the largest constraint violation."""
+    cost, iterations used, status, the largest constraint violation and the
+    smallest step fraction the line search took (1: full steps)."""
 
     x: np.ndarray
     lam_g: np.ndarray
@@ -69,6 +76,7 @@ class SqpOutput:
     iterations: int
     status: str
     violation: float
+    step_length: float = 1.0
 
 
 class SqpSolver:
@@ -125,27 +133,16 @@ class SqpSolver:
             self._cost_constraints = casadi.Function(f"{name}_fg", [x, p], [f, g], options)
         except RuntimeError as error:
             raise ConfigError(f"cannot compile the SQP functions: {error}", path="mpc.sqp.jit") from None
-        qp_options: dict[str, Any] = {"error_on_fail": False}
-        if settings.qp_solver == "hpipm":
-            qp_options.update(N=layout.horizon, nx=layout.nx, nu=layout.nu, ng=layout.ng,
-                              hpipm={"mode": "balance", "iter_max": 100})
-        elif settings.qp_solver == "osqp":
-            qp_options.update(osqp={"verbose": False}, warm_start_primal=True, warm_start_dual=True)
-        elif settings.qp_solver == "qpoases":
-            qp_options.update(printLevel="none")
-        elif settings.qp_solver == "qrqp":
-            qp_options.update(print_iter=False, print_header=False)
-        elif settings.qp_solver == "highs":
-            qp_options.update(highs={"output_flag": False})
-        qp_options = _merge(qp_options, settings.qp_options)
-        try:
-            self._qp = casadi.conic(f"{name}_qp", settings.qp_solver, {"h": h_q.sparsity(), "a": a_q.sparsity()}, qp_options)
-        except RuntimeError as error:
-            raise ConfigError(
-                f"cannot create QP solver {settings.qp_solver!r} with options {qp_options}: {error}",
-                path="mpc.sqp.qp_options",
-            ) from None
         self._qp_lower, self._qp_upper = layout.bounds(self.lbg, self.ubg)
+        if settings.qp_solver == "piqp":
+            from layered_locomotion.centroidal.piqp_qp import PiqpQp
+
+            self._qp: Any = PiqpQp(
+                hessian=h_q.sparsity(), constraints=a_q.sparsity(),
+                equality=self._qp_lower == self._qp_upper, options=settings.qp_options,
+            )
+        else:
+            self._qp = ConicQp(name=name, settings=settings, layout=layout, hessian=h_q.sparsity(), constraints=a_q.sparsity())
         self._lam_qp = np.zeros(layout.n_rows)
 
     # ------------------------------------------------------------------ solve
@@ -164,26 +161,30 @@ class SqpSolver:
         status = "iteration_budget"
         iterations = 0
         violation = np.inf
+        smallest_step = 1.0
         for iterations in range(1, settings.max_iterations + 1):
             h, grad, g_value, a = self._qp_data(x, p, lam)
             g_value = np.asarray(g_value).ravel()
             grad_value = np.asarray(grad).ravel()
             if not (np.all(np.isfinite(g_value)) and np.all(np.isfinite(grad_value))):
                 raise SolverError("non-finite constraint or gradient values", problem=self.name, status="non_finite_evaluation")
-            solution = self._qp(
+            solution = self._qp.solve(
                 h=h, g=grad, a=a, lba=self._qp_lower - g_value, uba=self._qp_upper - g_value, lam_a0=self._lam_qp
             )
-            stats = self._qp.stats()
-            if not stats.get("success", False):
+            if not solution.success:
                 raise SolverError(
-                    f"QP of iteration {iterations} failed", problem=self.name,
-                    status=f"qp_failed: {stats.get('return_status', 'unknown')}",
+                    f"QP of iteration {iterations} failed", problem=self.name, status=f"qp_failed: {solution.status}"
                 )
-            step_qp = np.asarray(solution["x"]).ravel()
-            lam_qp = np.asarray(solution["lam_a"]).ravel()
+            step_qp, lam_qp = solution.x, solution.lam_a
             if not (np.all(np.isfinite(step_qp)) and np.all(np.isfinite(lam_qp))):
                 raise SolverError("QP returned non-finite values", problem=self.name, status="qp_non_finite")
             step = step_qp[self.layout.x_position]
+            alpha = 1.0
+            if settings.line_search:
+                alpha = self._line_search(x, p, step, slope=float(grad_value @ step_qp), multipliers=lam_qp)
+                step = alpha * step
+                lam_qp = self._lam_qp + alpha * (lam_qp - self._lam_qp)
+            smallest_step = min(smallest_step, alpha)
             x += step
             self._lam_qp = lam_qp
             lam = self.layout.duals_from_qp(lam_qp)
@@ -199,13 +200,79 @@ class SqpSolver:
             )
         if not np.isfinite(cost):
             raise SolverError("non-finite cost", problem=self.name, status="non_finite_evaluation")
-        return SqpOutput(x=x, lam_g=lam, cost=cost, iterations=iterations, status=status, violation=violation)
+        return SqpOutput(
+            x=x, lam_g=lam, cost=cost, iterations=iterations, status=status, violation=violation,
+            step_length=smallest_step,
+        )
+
+    def _line_search(self, x: np.ndarray, p: np.ndarray, step: np.ndarray, *, slope: float, multipliers: np.ndarray) -> float:
+        """Backtracking on the ℓ1 merit ``φ = f + μ Σ violation`` (Armijo rule).
+
+        ``μ`` exceeds the QP's largest multiplier, which makes the QP step a
+        descent direction of ``φ``: ``Dφ = ∇fᵀd − μ‖violation‖₁`` (the step
+        satisfies the linearised constraints). Halves the step up to
+        ``line_search_backtracks`` times; the last trial is taken if none passes.
+        """
+        weight = 1.1 * float(np.max(np.abs(multipliers), initial=0.0)) + 1.0
+        merit0, excess0 = self._merit(x, p, weight)
+        derivative = min(slope - weight * excess0, 0.0)
+        alpha = 1.0
+        for _ in range(self.settings.line_search_backtracks):
+            merit, _ = self._merit(x + alpha * step, p, weight)
+            if np.isfinite(merit) and merit <= merit0 + ARMIJO * alpha * derivative:
+                return alpha
+            alpha *= 0.5
+        return alpha
+
+    def _merit(self, x: np.ndarray, p: np.ndarray, weight: float) -> tuple[float, float]:
+        f, g = self._cost_constraints(x, p)
+        g = np.asarray(g).ravel()
+        excess = float(np.sum(np.maximum(self.lbg - g, 0.0)) + np.sum(np.maximum(g - self.ubg, 0.0)))
+        return float(f) + weight * excess, excess
 
     def _violation(self, x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
         f, g = self._cost_constraints(x, p)
         g = np.asarray(g).ravel()
         violation = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
         return float(f), violation
+
+
+class ConicQp:
+    """A ``casadi.conic`` QP solver created once, with this module's default
+    options per plugin merged under the user's ``qp_options``."""
+
+    def __init__(self, *, name: str, settings: SqpSettings, layout: "_QpLayout", hessian, constraints) -> None:
+        qp_options: dict[str, Any] = {"error_on_fail": False}
+        if settings.qp_solver == "hpipm":
+            qp_options.update(N=layout.horizon, nx=layout.nx, nu=layout.nu, ng=layout.ng,
+                              hpipm={"mode": "balance", "iter_max": 100})
+        elif settings.qp_solver == "osqp":
+            qp_options.update(osqp={"verbose": False}, warm_start_primal=True, warm_start_dual=True)
+        elif settings.qp_solver == "qpoases":
+            qp_options.update(printLevel="none")
+        elif settings.qp_solver == "qrqp":
+            qp_options.update(print_iter=False, print_header=False)
+        elif settings.qp_solver == "highs":
+            qp_options.update(highs={"output_flag": False})
+        qp_options = _merge(qp_options, settings.qp_options)
+        try:
+            self._conic = casadi.conic(f"{name}_qp", settings.qp_solver, {"h": hessian, "a": constraints}, qp_options)
+        except RuntimeError as error:
+            raise ConfigError(
+                f"cannot create QP solver {settings.qp_solver!r} with options {qp_options}: {error}",
+                path="mpc.sqp.qp_options",
+            ) from None
+
+    def solve(self, *, h, g, a, lba: np.ndarray, uba: np.ndarray, lam_a0: np.ndarray) -> QpSolution:
+        solution = self._conic(h=h, g=g, a=a, lba=lba, uba=uba, lam_a0=lam_a0)
+        stats = self._conic.stats()
+        return QpSolution(
+            x=np.asarray(solution["x"]).ravel(),
+            lam_a=np.asarray(solution["lam_a"]).ravel(),
+            success=bool(stats.get("success", False)),
+            status=str(stats.get("return_status", "unknown")),
+            iterations=int(stats.get("iter_count", -1)),
+        )
 
 
 # ---------------------------------------------------------------------- layouts

@@ -14,6 +14,8 @@ an unmodelled payload moves the robot but is not in the reported mass or CoM.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -113,6 +115,7 @@ class MujocoSimulator(SimulationBackend):
         self.pin_data = robot.pin_model.createData()
         self._applied = np.zeros(m.nv)
         self._recorder = None
+        self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
         if config.video_path is not None:
             from layered_locomotion.sim.mujoco_video import VideoRecorder
 
@@ -130,7 +133,10 @@ class MujocoSimulator(SimulationBackend):
         d.qpos[:] = qpos
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
-        return self._measure(0)
+        self._reset_height = None
+        state = self._measure(0)
+        self._reset_height = self._com_height_over_feet(state)
+        return state
 
     def step(self, command: WbcCommand, *, tick: int, time: float) -> RobotState:
         m, d = self.model, self.data  # (joint_torques also sets the PD's joint damping)
@@ -240,7 +246,7 @@ class MujocoSimulator(SimulationBackend):
             rotation = d.xmat[body].reshape(3, 3).copy()
             positions[name] = d.xpos[body] + rotation @ offset
             rotations[name] = rotation
-        return RobotState(
+        state = RobotState(
             tick=tick,
             time=tick * self.base_dt,
             mass=robot.mass,
@@ -253,4 +259,17 @@ class MujocoSimulator(SimulationBackend):
             fallen=(not finite) or (self.config.fall_on_contact and other),
             contact_forces=self.contact_forces(),
         )
+        if finite and not state.fallen and self._sunk(state):
+            state = replace(state, fallen=True)
+        return state
+
+    @staticmethod
+    def _com_height_over_feet(state: RobotState) -> float:
+        return float(state.centroidal.com_position[2] - min(p[2] for p in state.contact_positions.values()))
+
+    def _sunk(self, state: RobotState) -> bool:
+        """The CoM has come down towards the feet: a fall (see ``fall_height_fraction``)."""
+        if self._reset_height is None or self.config.fall_height_fraction <= 0.0:
+            return False
+        return self._com_height_over_feet(state) < self.config.fall_height_fraction * self._reset_height
 

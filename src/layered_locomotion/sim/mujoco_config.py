@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import NonNegativeFloat, PositiveFloat
+from pydantic import Field, NonNegativeFloat, PositiveFloat
 
 from layered_locomotion.config.layer import BuildContext, LayerConfig
 from layered_locomotion.config.robot import Vector3
@@ -25,6 +25,11 @@ class MujocoSimConfig(LayerConfig):
             nominal configuration (feet on the floor).
         initial_base_rpy: base roll, pitch, yaw at reset [rad].
         fall_on_contact: report ``fallen`` when a non-foot geom touches the ground.
+        fall_height_fraction: also report ``fallen`` when the CoM's height above
+            the lowest contact point drops below this fraction of its value at
+            reset (0 disables). Robots built from URDF keep only their foot
+            boxes colliding, so without this a fallen humanoid sinks through
+            the floor unnoticed.
         integrator: MuJoCo integrator. The PD's damping is applied as MuJoCo
             joint damping, integrated implicitly by both (see
             ``MujocoSimulator.joint_torques``).
@@ -39,6 +44,7 @@ class MujocoSimConfig(LayerConfig):
     initial_base_position: Vector3 | None = None
     initial_base_rpy: Vector3 = (0.0, 0.0, 0.0)
     fall_on_contact: bool = True
+    fall_height_fraction: float = Field(0.5, ge=0.0, lt=1.0)
     integrator: Literal["euler", "implicitfast"] = "implicitfast"
     video_path: str | None = None
     video_fps: PositiveFloat = 30.0
