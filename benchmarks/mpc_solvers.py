@@ -33,10 +33,12 @@ from layered_locomotion.experiments.fig1 import CASES, Fig1Job, base_config, run
 
 SOLVERS: dict[str, list[str]] = {
     "ipopt": [],
-    "sqp_rti": ["mpc.solver=sqp_rti"],
+    "sqp_rti": ["mpc.solver=sqp_rti"],  # PIQP, line search
+    "sqp_rti_full_step": ["mpc.solver=sqp_rti", "mpc.sqp.line_search=false"],
+    "sqp_rti_proxqp": ["mpc.solver=sqp_rti", "mpc.sqp.qp_solver=proxqp"],
     "sqp_rti_osqp": ["mpc.solver=sqp_rti", "mpc.sqp.qp_solver=osqp"],
-    "sqp_converged": ["mpc.solver=sqp", "mpc.sqp.max_iterations=30", "mpc.sqp.tolerance=1e-7",
-                      "mpc.sqp.qp_options={proxqp: {eps_abs: 1.0e-9}}"],
+    "sqp_converged": ["mpc.solver=sqp", "mpc.sqp.max_iterations=30", "mpc.sqp.tolerance=1.0e-7",
+                      "mpc.sqp.qp_options={eps_abs: 1.0e-9, eps_rel: 1.0e-9}"],
     "sqpmethod_casadi": ["mpc.solver=sqpmethod",
                          "mpc.solver_options={qpsol: proxqp, print_time: false, print_header: false, "
                          "print_iteration: false, print_status: false, max_iter: 30, "

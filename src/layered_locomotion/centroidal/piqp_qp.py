@@ -42,23 +42,28 @@ class QpSolution(NamedTuple):
 
 class _CscSelection:
     """Picks a fixed subset of a CasADi CCS matrix's nonzeros as a SciPy CSC
-    matrix with renumbered rows (same column order, rows stay sorted)."""
+    matrix with renumbered rows (same column order, rows stay sorted). The
+    matrix object is built once and its values overwritten at each call
+    (constructing a SciPy matrix costs about a millisecond)."""
 
     def __init__(self, sparsity: casadi.Sparsity, keep_entry: np.ndarray, new_row: np.ndarray, n_rows: int) -> None:
+        import scipy.sparse
+
         colind = np.asarray(sparsity.colind())
         rows = np.asarray(sparsity.row())
         n_cols = sparsity.size2()
         column = np.repeat(np.arange(n_cols), np.diff(colind))
         self.entries = np.flatnonzero(keep_entry)
-        self.indices = new_row[rows[self.entries]].astype(np.int32)
+        indices = new_row[rows[self.entries]].astype(np.int32)
         counts = np.bincount(column[self.entries], minlength=n_cols)
-        self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-        self.shape = (n_rows, n_cols)
+        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+        self._matrix = scipy.sparse.csc_matrix(
+            (np.zeros(len(self.entries)), indices, indptr), shape=(n_rows, n_cols)
+        )
 
     def matrix(self, nonzeros: np.ndarray):
-        import scipy.sparse
-
-        return scipy.sparse.csc_matrix((nonzeros[self.entries], self.indices, self.indptr), shape=self.shape)
+        np.take(nonzeros, self.entries, out=self._matrix.data)
+        return self._matrix
 
 
 class PiqpQp:

@@ -129,7 +129,7 @@ class SqpSolver:
         if settings.jit:
             options = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
         try:
-            self._qp_data = casadi.Function(f"{name}_qp_data", [x, p, lam], [h_q, grad_q, g_q, a_q], options)
+            self._qp_data = casadi.Function(f"{name}_qp_data", [x, p, lam], [h_q, grad_q, g_q, a_q, f, g], options)
             self._cost_constraints = casadi.Function(f"{name}_fg", [x, p], [f, g], options)
         except RuntimeError as error:
             raise ConfigError(f"cannot compile the SQP functions: {error}", path="mpc.sqp.jit") from None
@@ -162,8 +162,9 @@ class SqpSolver:
         iterations = 0
         violation = np.inf
         smallest_step = 1.0
+        accepted: tuple[float, float] | None = None  # (cost, violation) at x, when known
         for iterations in range(1, settings.max_iterations + 1):
-            h, grad, g_value, a = self._qp_data(x, p, lam)
+            h, grad, g_value, a, cost_value, g_nlp = self._qp_data(x, p, lam)
             g_value = np.asarray(g_value).ravel()
             grad_value = np.asarray(grad).ravel()
             if not (np.all(np.isfinite(g_value)) and np.all(np.isfinite(grad_value))):
@@ -181,7 +182,10 @@ class SqpSolver:
             step = step_qp[self.layout.x_position]
             alpha = 1.0
             if settings.line_search:
-                alpha = self._line_search(x, p, step, slope=float(grad_value @ step_qp), multipliers=lam_qp)
+                alpha, accepted = self._line_search(
+                    x, p, step, cost=float(cost_value), constraints=np.asarray(g_nlp).ravel(),
+                    slope=float(grad_value @ step_qp), multipliers=lam_qp,
+                )
                 step = alpha * step
                 lam_qp = self._lam_qp + alpha * (lam_qp - self._lam_qp)
             smallest_step = min(smallest_step, alpha)
@@ -189,11 +193,11 @@ class SqpSolver:
             self._lam_qp = lam_qp
             lam = self.layout.duals_from_qp(lam_qp)
             if settings.max_iterations > 1 and np.max(np.abs(step), initial=0.0) <= settings.tolerance:
-                violation = self._violation(x, p)[1]
+                violation = accepted[1] if accepted is not None else self._violation(x, p)[1]
                 if violation <= settings.tolerance:
                     status = "converged"
                     break
-        cost, violation = self._violation(x, p)
+        cost, violation = accepted if accepted is not None else self._violation(x, p)
         if status != "converged" and settings.max_iterations > 1 and settings.require_convergence:
             raise SolverError(
                 f"not converged in {settings.max_iterations} iterations", problem=self.name, status="max_iterations"
@@ -205,30 +209,39 @@ class SqpSolver:
             step_length=smallest_step,
         )
 
-    def _line_search(self, x: np.ndarray, p: np.ndarray, step: np.ndarray, *, slope: float, multipliers: np.ndarray) -> float:
+    def _line_search(
+        self, x: np.ndarray, p: np.ndarray, step: np.ndarray, *, cost: float, constraints: np.ndarray,
+        slope: float, multipliers: np.ndarray,
+    ) -> tuple[float, tuple[float, float]]:
         """Backtracking on the ℓ1 merit ``φ = f + μ Σ violation`` (Armijo rule).
 
         ``μ`` exceeds the QP's largest multiplier, which makes the QP step a
         descent direction of ``φ``: ``Dφ = ∇fᵀd − μ‖violation‖₁`` (the step
         satisfies the linearised constraints). Halves the step up to
-        ``line_search_backtracks`` times; the last trial is taken if none passes.
+        ``line_search_backtracks`` times; the last trial is taken if none
+        passes. Returns the step fraction and ``(cost, largest violation)`` at
+        the point taken.
         """
         weight = 1.1 * float(np.max(np.abs(multipliers), initial=0.0)) + 1.0
-        merit0, excess0 = self._merit(x, p, weight)
+        excess0, _ = self._excess(constraints)
+        merit0 = cost + weight * excess0
         derivative = min(slope - weight * excess0, 0.0)
         alpha = 1.0
-        for _ in range(self.settings.line_search_backtracks):
-            merit, _ = self._merit(x + alpha * step, p, weight)
-            if np.isfinite(merit) and merit <= merit0 + ARMIJO * alpha * derivative:
-                return alpha
+        for attempt in range(self.settings.line_search_backtracks + 1):
+            f, g = self._cost_constraints(x + alpha * step, p)
+            excess, largest = self._excess(np.asarray(g).ravel())
+            merit = float(f) + weight * excess
+            last = attempt == self.settings.line_search_backtracks
+            if last or (np.isfinite(merit) and merit <= merit0 + ARMIJO * alpha * derivative):
+                return alpha, (float(f), largest)
             alpha *= 0.5
-        return alpha
+        raise AssertionError("unreachable")
 
-    def _merit(self, x: np.ndarray, p: np.ndarray, weight: float) -> tuple[float, float]:
-        f, g = self._cost_constraints(x, p)
-        g = np.asarray(g).ravel()
-        excess = float(np.sum(np.maximum(self.lbg - g, 0.0)) + np.sum(np.maximum(g - self.ubg, 0.0)))
-        return float(f) + weight * excess, excess
+    def _excess(self, g: np.ndarray) -> tuple[float, float]:
+        """Sum and largest of the bound violations of ``g``."""
+        below = np.maximum(self.lbg - g, 0.0)
+        above = np.maximum(g - self.ubg, 0.0)
+        return float(np.sum(below) + np.sum(above)), float(max(np.max(below, initial=0.0), np.max(above, initial=0.0)))
 
     def _violation(self, x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
         f, g = self._cost_constraints(x, p)

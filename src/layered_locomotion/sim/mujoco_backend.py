@@ -107,6 +107,9 @@ class MujocoSimulator(SimulationBackend):
                 mapped.add(int(m.body_geomadr[scene_body]) + rank)
             self.foot_geoms.append(mapped)
         self.geom_to_contact = {g: i for i, geoms in enumerate(self.foot_geoms) for g in geoms}
+        self.geom_foot = np.full(m.ngeom, -1, dtype=int)  # geom -> contact index, -1 if not a foot
+        for geom, index in self.geom_to_contact.items():
+            self.geom_foot[geom] = index
         # Ground: every geom welded to the world (floor and terrain).
         self.ground_geom = m.body_weldid[m.geom_bodyid] == 0
 
@@ -197,38 +200,35 @@ class MujocoSimulator(SimulationBackend):
     def contact_forces(self) -> dict[str, np.ndarray]:
         """Contact name -> total force the ground exerts on that foot [N], world
         frame, at the current state."""
-        m, d = self.model, self.data
-        totals = [np.zeros(3) for _ in self.foot_geoms]
-        wrench = np.zeros(6)
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            g1, g2 = int(contact.geom1), int(contact.geom2)
-            foot, sign = self.geom_to_contact.get(g2), 1.0
-            if foot is None or not self.ground_geom[g1]:
-                foot, sign = self.geom_to_contact.get(g1), -1.0
-                if foot is None or not self.ground_geom[g2]:
-                    continue
-            mujoco.mj_contactForce(m, d, i, wrench)
-            # Contact frame rows are the axes; the force acts on geom2 along +normal.
-            totals[foot] += sign * (contact.frame.reshape(3, 3).T @ wrench[:3])
-        return dict(zip(self.robot.contact_names, totals))
+        forces, _, _ = self._ground_contacts()
+        return dict(zip(self.robot.contact_names, forces))
 
-    def _touching(self) -> tuple[list[bool], bool]:
-        d = self.data
-        touching = [False] * len(self.foot_geoms)
-        other = False
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            g1, g2 = int(contact.geom1), int(contact.geom2)
-            for ground, body_geom in ((g1, g2), (g2, g1)):
-                if not self.ground_geom[ground] or self.ground_geom[body_geom]:
-                    continue
-                foot = self.geom_to_contact.get(body_geom)
-                if foot is None:
-                    other = True
-                else:
-                    touching[foot] = True
-        return touching, other
+    def _ground_contacts(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        """One pass over MuJoCo's contacts with the ground: the force on each
+        foot (n_feet, 3) [N], which feet touch, and whether any other robot
+        geom does (a fall)."""
+        m, d = self.model, self.data
+        n_feet = len(self.foot_geoms)
+        forces = np.zeros((n_feet, 3))
+        touching = np.zeros(n_feet, dtype=bool)
+        if d.ncon == 0:
+            return forces, touching, False
+        geoms = d.contact.geom
+        ground = self.ground_geom[geoms]
+        with_ground = ground[:, 0] ^ ground[:, 1]  # exactly one side is the ground
+        robot_geom = np.where(ground[:, 0], geoms[:, 1], geoms[:, 0])
+        foot = self.geom_foot[robot_geom]
+        other = bool(np.any(with_ground & (foot < 0)))
+        rows = np.flatnonzero(with_ground & (foot >= 0))
+        touching[foot[rows]] = True
+        frames = d.contact.frame
+        wrench = np.zeros(6)
+        for row in rows:
+            mujoco.mj_contactForce(m, d, int(row), wrench)
+            # Contact frame rows are the axes; the force acts on geom2 along +normal.
+            sign = 1.0 if ground[row, 0] else -1.0
+            forces[foot[row]] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
+        return forces, touching, other
 
     def _measure(self, tick: int) -> RobotState:
         d, robot = self.data, self.robot
@@ -240,7 +240,7 @@ class MujocoSimulator(SimulationBackend):
             centroidal = CentroidalState(self.pin_data.com[0], momentum.linear, momentum.angular)
         else:
             centroidal = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))
-        touching, other = self._touching()
+        forces, touching, other = self._ground_contacts()
         positions, rotations = {}, {}
         for name, body, offset in zip(robot.contact_names, self.contact_bodies, robot.contact_offsets):
             rotation = d.xmat[body].reshape(3, 3).copy()
@@ -253,11 +253,11 @@ class MujocoSimulator(SimulationBackend):
             centroidal=centroidal,
             contact_positions=positions,
             contact_rotations=rotations,
-            contacts_active=dict(zip(robot.contact_names, touching)),
+            contacts_active=dict(zip(robot.contact_names, touching.tolist())),
             qpos=qpos,
             qvel=qvel,
             fallen=(not finite) or (self.config.fall_on_contact and other),
-            contact_forces=self.contact_forces(),
+            contact_forces=dict(zip(robot.contact_names, forces)),
         )
         if finite and not state.fallen and self._sunk(state):
             state = replace(state, fallen=True)
