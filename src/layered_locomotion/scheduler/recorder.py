@@ -30,6 +30,13 @@ class Recorder:
         self._columns: dict[str, list] = defaultdict(list)
         self._diagnostics: list[dict] = []
         self._torques: list[tuple[int, np.ndarray]] = []
+        # The held plan and MPC solution of each row: the reference and desired
+        # forces are evaluated in batches in arrays() (per tick it costs more
+        # than the simulator step).
+        self._plans: list[PlannerOutput | None] = []
+        self._solutions: list[MpcSolution | None] = []
+        self._ticks: list[int] = []
+        self._contact_names: list[str] = []
 
     def record(
         self,
@@ -43,25 +50,16 @@ class Recorder:
         row["com"].append(state.centroidal.com_position)
         row["com_velocity"].append(state.com_velocity)
         row["angular_momentum"].append(state.centroidal.angular_momentum)
-        if plan is not None:
-            reference = plan.com_trajectory.sample([state.time])
-            row["com_reference"].append(reference.com_position[0])
-            row["com_velocity_reference"].append(reference.com_velocity[0])
-        else:
-            row["com_reference"].append(np.full(3, np.nan))
-            row["com_velocity_reference"].append(np.full(3, np.nan))
-        knot = None if mpc is None else mpc.knot_in_effect(tick=state.tick, base_dt=self.base_dt)
+        self._plans.append(plan)
+        self._solutions.append(mpc)
+        self._ticks.append(state.tick)
+        if not self._contact_names:
+            self._contact_names = list(state.contact_positions)
         for name, position in state.contact_positions.items():
             row[f"contact/{name}"].append(position)
             row[f"active/{name}"].append(bool(state.contacts_active[name]))
             measured = None if state.contact_forces is None else state.contact_forces.get(name)
             row[f"force/{name}"].append(np.full(3, np.nan) if measured is None else measured)
-            desired = (
-                np.full(3, np.nan)
-                if knot is None or name not in mpc.corner_forces
-                else mpc.corner_forces[name][knot].sum(axis=0)
-            )
-            row[f"force_desired/{name}"].append(desired)
         if state.qpos is not None:
             row["base_position"].append(state.qpos[:3])
             row["base_quaternion"].append(state.qpos[3:7])
@@ -74,6 +72,9 @@ class Recorder:
     def arrays(self) -> dict[str, np.ndarray]:
         """The columns as arrays; diagnostics are NaN in rows without them."""
         out = {name: np.array(values) for name, values in self._columns.items()}
+        if self._plans:
+            out.update(self._references(out["time"]))
+            out.update(self._desired_forces())
         keys = {key for row in self._diagnostics for key in row}
         for key in sorted(keys):
             shape = next(np.shape(row[key]) for row in self._diagnostics if key in row)
@@ -89,3 +90,44 @@ class Recorder:
                 torques[index] = value
             out["joint_torques"] = torques
         return out
+
+    def _references(self, times: np.ndarray) -> dict[str, np.ndarray]:
+        """``com_reference`` / ``com_velocity_reference``: each row's held plan
+        sampled at the row's time, one ``sample`` call per run of rows holding
+        the same plan."""
+        position = np.full((len(times), 3), np.nan)
+        velocity = np.full((len(times), 3), np.nan)
+        for start, stop, plan in _runs(self._plans):
+            if plan is None:
+                continue
+            reference = plan.com_trajectory.sample(times[start:stop])
+            position[start:stop] = reference.com_position
+            velocity[start:stop] = reference.com_velocity
+        return {"com_reference": position, "com_velocity_reference": velocity}
+
+    def _desired_forces(self) -> dict[str, np.ndarray]:
+        """``force_desired/<name>``: the held solution's force on the contact at
+        the knot in effect at each row's tick."""
+        count = len(self._solutions)
+        out = {f"force_desired/{name}": np.full((count, 3), np.nan) for name in self._contact_names}
+        ticks = np.asarray(self._ticks)
+        for start, stop, solution in _runs(self._solutions):
+            if solution is None:
+                continue
+            knots = np.array([solution.knot_in_effect(tick=int(t), base_dt=self.base_dt) for t in ticks[start:stop]])
+            for name in self._contact_names:
+                if name in solution.corner_forces:
+                    totals = solution.corner_forces[name].sum(axis=1)  # (N, 3)
+                    out[f"force_desired/{name}"][start:stop] = totals[knots]
+        return out
+
+
+def _runs(items: list) -> list[tuple[int, int, object]]:
+    """``(start, stop, item)`` for each run of consecutive identical objects."""
+    runs: list[tuple[int, int, object]] = []
+    start = 0
+    for index in range(1, len(items) + 1):
+        if index == len(items) or items[index] is not items[start]:
+            runs.append((start, index, items[start]))
+            start = index
+    return runs
