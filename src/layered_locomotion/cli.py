@@ -64,7 +64,64 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0 if result.success else 1
 
 
+TABLE1_ONLY = ("trials", "payloads", "terrains", "seed", "duration", "base_config", "set", "executor",
+               "scheduler_address", "quiet", "no_plots")
+
+
+def _cmd_table1(args: argparse.Namespace) -> int:
+    import signal
+
+    from layered_locomotion.experiments import table1
+
+    if args.set_nominal or args.set_stable:
+        raise ConfigError("table1 takes --set KEY=VALUE (every trial), not --set-nominal/--set-stable")
+
+    def _split(text: str | None, default: tuple) -> tuple:
+        return tuple(part.strip() for part in text.split(",") if part.strip()) if text else default
+
+    try:
+        payloads = tuple(float(p) for p in _split(args.payloads, table1.PAYLOADS_KG))
+    except ValueError:
+        raise ConfigError(f"--payloads must be comma-separated numbers [kg], got {args.payloads!r}") from None
+
+    def _terminate(signum: int, frame: object) -> None:  # kill PID: stop like Ctrl-C (workers cleaned up)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        cells = table1.run_table1(
+            Path(args.out),
+            trials=args.trials if args.trials is not None else table1.DEFAULT_TRIALS,
+            payloads=payloads,
+            terrains=_split(args.terrains, table1.TERRAINS),
+            variants=_split(args.variants, table1.VARIANTS),
+            seed=args.seed if args.seed is not None else table1.DEFAULT_SEED,
+            duration_s=args.duration if args.duration is not None else table1.DEFAULT_DURATION_S,
+            base_config=args.base_config,
+            overrides=tuple(args.set or ()),
+            workers=args.workers,
+            executor=args.executor or "local",
+            scheduler_address=args.scheduler_address,
+            quiet=bool(args.quiet),
+            plots=not args.no_plots,
+        )
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: finished trials are in {Path(args.out) / 'trials.jsonl'}; "
+              "rerun the same command to resume", file=sys.stderr)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print(f"results written to {args.out}/ ({sum(c['trials'] for c in cells)} trials)", file=sys.stderr)
+    return 0
+
+
 def _cmd_experiment(args: argparse.Namespace) -> int:
+    if args.name == "table1":
+        return _cmd_table1(args)
+    given = [name for name in TABLE1_ONLY if getattr(args, name) not in (None, False, [])]
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise LayeredLocomotionError(f"{flags}: only for `experiment table1`")
     out_dir = Path(args.out)
     overrides = {"nominal": tuple(args.set_nominal), "stable": tuple(args.set_stable)}
     if args.name == "fig1":
@@ -106,7 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
     plugins.set_defaults(handler=_cmd_plugins)
 
     experiment = commands.add_parser("experiment", help="run one of the paper's experiments")
-    experiment.add_argument("name", choices=["fig1", "adaptation"])
+    experiment.add_argument("name", choices=["fig1", "adaptation", "table1"])
     experiment.add_argument("--out", required=True, help="output directory")
     experiment.add_argument("--variants", default="nominal,stable")
     experiment.add_argument("--cases", default=None, help="fig1 cases, e.g. a,b,c")
@@ -115,6 +172,23 @@ def build_parser() -> argparse.ArgumentParser:
                             help="override a key of the nominal variant's stack, e.g. mpc.weights.force=5")
     experiment.add_argument("--set-stable", action="append", default=[], metavar="KEY=VALUE",
                             help="override a key of the stable variant's stack, e.g. mpc.k2=[1,1,1]")
+    table1 = experiment.add_argument_group("table1 (randomised trial campaign, resumable)")
+    table1.add_argument("--trials", type=int, default=None, help="trials per cell (default 50)")
+    table1.add_argument("--payloads", default=None, help="payloads [kg], e.g. 0,10,15 (the default)")
+    table1.add_argument("--terrains", default=None, help="flat,stairs (the default)")
+    table1.add_argument("--seed", type=int, default=None, help="campaign seed (default 0)")
+    table1.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                        help="simulated seconds per trial (default 5)")
+    table1.add_argument("--base-config", default=None, metavar="PATH",
+                        help="stack YAML (default configs/aliengo_trot.yaml, else configs/aliengo_trot_flat.yaml)")
+    table1.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
+                        help="override a key of every trial's stack")
+    table1.add_argument("--executor", choices=["local", "dask"], default=None,
+                        help="local worker processes (default) or dask.distributed (needs the [dask] extra)")
+    table1.add_argument("--scheduler-address", default=None, metavar="tcp://HOST:PORT",
+                        help="Dask scheduler; without it --executor dask starts a LocalCluster of --workers")
+    table1.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    table1.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     experiment.set_defaults(handler=_cmd_experiment)
     return parser
 

@@ -1,0 +1,419 @@
+"""Table I campaign: trial sampling, the resumable store, executors, aggregation.
+
+Everything but the last test uses a fake simulation (no MuJoCo); the last runs
+one short real Aliengo trial through the default base config.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from layered_locomotion.exceptions import ConfigError
+from layered_locomotion.experiments import table1
+from layered_locomotion.experiments.campaign import CampaignError, TrialStore, campaign_lock
+from layered_locomotion.experiments.executors import (
+    ExecutorError,
+    InProcessExecutor,
+    LocalProcessExecutor,
+    make_executor,
+)
+from layered_locomotion.scheduler import RunResult
+
+REPO = Path(__file__).resolve().parent.parent
+GRID = {"payloads": (0.0, 15.0), "terrains": ("flat", "stairs"), "variants": ("nominal", "stable")}
+
+
+# ------------------------------------------------------------- fakes
+
+
+def fake_simulate(config) -> RunResult:
+    """A deterministic stand-in for a run: the CoM sags by 2 mm per payload kg
+    (plus seed noise); the nominal MPC falls with 15 kg on even seeds."""
+    payload = config.scenario.payload.mass if config.scenario.payload is not None else 0.0
+    rng = np.random.default_rng(config.schedule.seed)
+    fell = config.mpc.kind == "nominal" and payload >= 15 and config.schedule.seed % 2 == 0
+    steps = 50 if fell else 100
+    time_s = np.arange(steps) * 0.01
+    reference = np.tile([0.0, 0.0, 0.32], (steps, 1))
+    reference[:, 0] = config.planner.forward_speed * time_s
+    com = reference + [0.0, 0.0, -0.002 * payload] + rng.normal(0.0, 1e-3, (steps, 3))
+    reference[0] = np.nan  # no plan before the planner first runs
+    return RunResult(
+        success=not fell, completed=not fell, fell=fell, error=None, ticks_run=steps * 10,
+        sim_time_s=steps * 0.01, wall_time_s=0.01, call_counts={"mpc": steps}, fallbacks={"mpc": 0, "wbc": 0},
+        solve_times_s={"mpc": [1e-3]}, log={"time": time_s, "com": com, "com_reference": reference},
+    )
+
+
+fake_trial = functools.partial(table1.run_trial, simulate=fake_simulate)
+
+
+def raising_trial(job):
+    if job.spec.key == (0.0, "stairs", "stable", 0):
+        raise ValueError("boom in the controller")
+    return fake_trial(job)
+
+
+def dying_trial(job):
+    if job.spec.key == (15.0, "stairs", "stable", 1):
+        os._exit(1)  # a worker process dies (segfault, OOM kill)
+    return fake_trial(job)
+
+
+class CountingTrial:
+    """In-process fake that counts calls and can be told to 'crash' (Ctrl-C) at call k."""
+
+    def __init__(self, interrupt_at: int | None = None) -> None:
+        self.calls: list[tuple] = []
+        self.interrupt_at = interrupt_at
+
+    def __call__(self, job):
+        if self.interrupt_at is not None and len(self.calls) + 1 == self.interrupt_at:
+            raise KeyboardInterrupt
+        self.calls.append(job.spec.key)
+        return fake_trial(job)
+
+
+@pytest.fixture
+def base_config(tmp_path: Path) -> Path:
+    path = tmp_path / "base.yaml"
+    path.write_text((REPO / "configs" / "aliengo_trot_flat.yaml").read_text())
+    return path
+
+
+def campaign(out: Path, base: Path, **kwargs):
+    options = dict(trials=2, seed=7, duration_s=2.0, base_config=base, workers=1, quiet=True, plots=False,
+                   trial_function=fake_trial, **GRID)
+    options.update(kwargs)
+    return table1.run_table1(out, **options)
+
+
+def read_trials(out: Path) -> list[dict]:
+    return [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+
+
+def without_timing(records: list[dict]) -> dict:
+    return {
+        table1.record_key(r): {k: v for k, v in r.items() if k not in table1.TIMING_FIELDS} for r in records
+    }
+
+
+# ------------------------------------------------------------- sampling
+
+
+def test_seed_is_reproducible_and_independent_of_the_variant():
+    specs = table1.make_specs(trials=3, seed=1, **GRID)
+    assert specs == table1.make_specs(trials=3, seed=1, **GRID)
+    by_key = {spec.key: spec.seed for spec in specs}
+    for (payload, terrain, variant, index), seed in by_key.items():
+        assert by_key[(payload, terrain, "nominal", index)] == seed
+    distinct = {by_key[(p, t, "stable", i)] for p in GRID["payloads"] for t in GRID["terrains"] for i in range(3)}
+    assert len(distinct) == 2 * 2 * 3
+    assert table1.derive_seed(1, 15, "stairs", 2) == by_key[(15.0, "stairs", "stable", 2)]
+    assert table1.derive_seed(2, 15, "stairs", 2) != table1.derive_seed(1, 15, "stairs", 2)
+    assert table1.sample_trial(5) == table1.sample_trial(5)
+
+
+def test_sampled_ranges():
+    samples = [table1.sample_trial(seed) for seed in range(2000)]
+    for name, (low, high) in (("forward_speed", table1.FORWARD_SPEED_RANGE), ("yaw_rate", table1.YAW_RATE_RANGE),
+                              ("rise", table1.RISE_RANGE), ("go", table1.GO_RANGE)):
+        values = np.array([getattr(s, name) for s in samples])
+        assert low <= values.min() and values.max() < high
+        assert values.min() < low + 0.02 * (high - low) and values.max() > high - 0.02 * (high - low)
+    assert (0.1, 0.3) == table1.FORWARD_SPEED_RANGE and (0.05, 0.10) == table1.RISE_RANGE
+
+
+def test_pyramid_placement_rule():
+    slow = table1.TrialSample(forward_speed=0.1, yaw_rate=0.0, rise=0.07, go=0.5)
+    terrain, mode = table1.pyramid_stairs(slow, duration_s=5.0, start_time_s=0.5)
+    assert mode == "onto" and terrain["levels"] == table1.MIN_LEVELS
+    fast = table1.TrialSample(forward_speed=0.3, yaw_rate=0.0, rise=0.07, go=0.5)
+    terrain, mode = table1.pyramid_stairs(fast, duration_s=12.0, start_time_s=0.5)
+    assert mode == "over"
+    # distance 3.45 m: 0.45 + 0.6 + 0.3 + 2 (L - 1) 0.5 <= 3.45  ->  L = 3
+    assert terrain["levels"] == 3
+    for sample in (slow, fast, table1.sample_trial(3)):
+        for duration in (2.0, 5.0, 30.0):
+            terrain, mode = table1.pyramid_stairs(sample, duration_s=duration, start_time_s=0.5)
+            half = terrain["top_size"] / 2 + (terrain["levels"] - 1) * terrain["go"]
+            assert terrain["center"][0] - half == pytest.approx(table1.FIRST_RISER_X)  # first riser, ahead
+            assert table1.MIN_LEVELS <= terrain["levels"] <= table1.MAX_LEVELS
+            if mode == "over":  # the far riser is within the commanded distance, with the margin
+                far = table1.FIRST_RISER_X + 2 * half
+                assert far + table1.CROSS_MARGIN <= sample.forward_speed * (duration - 0.5) + 1e-12
+
+
+def test_trial_config_applies_the_sample(base_config):
+    from layered_locomotion.config.stack import read_yaml
+
+    settings = table1.CampaignSettings(read_yaml(base_config), str(base_config), 2.0, 0, ("mpc.horizon_knots=8",))
+    spec = table1.make_specs(trials=1, seed=0, payloads=[10], terrains=["stairs"], variants=["nominal"])[0]
+    config, overrides, sampled = table1.trial_config(table1.TrialJob(spec, settings))
+    sample = table1.sample_trial(spec.seed)
+    assert config.mpc.kind == "nominal" and config.mpc.horizon_knots == 8
+    assert config.planner.forward_speed == sample.forward_speed and config.planner.yaw_rate == sample.yaw_rate
+    assert config.scenario.payload.mass == 10.0 and config.scenario.payload.body is None
+    assert config.scenario.terrain.kind == "pyramid_stairs" and config.scenario.terrain.rise == sample.rise
+    assert config.schedule.duration_s == 2.0 and sampled["terrain_params"]["mode"] in ("onto", "over")
+    flat = table1.make_specs(trials=1, seed=0, payloads=[0], terrains=["flat"], variants=["stable"])[0]
+    config, _, sampled = table1.trial_config(table1.TrialJob(flat, settings))
+    assert config.scenario.payload is None and config.scenario.terrain.kind == "flat"
+    assert sampled["terrain_params"] == {"kind": "flat"}
+
+
+# ------------------------------------------------------------- store and resume
+
+
+def test_records_are_appended_and_a_rerun_skips_them(tmp_path, base_config):
+    out = tmp_path / "run"
+    first = CountingTrial()
+    campaign(out, base_config, trial_function=first)
+    assert len(first.calls) == 2 * 2 * 2 * 2
+    records = read_trials(out)
+    assert len(records) == 16 and all(r["com_z_error"] is not None for r in records)
+    assert json.loads((out / "campaign.json").read_text())["duration_s"] == 2.0
+
+    again = CountingTrial()
+    campaign(out, base_config, trial_function=again)
+    assert again.calls == [] and len(read_trials(out)) == 16
+
+    more = CountingTrial()  # more trials per cell: only the new indices run
+    campaign(out, base_config, trial_function=more, trials=3)
+    assert sorted(more.calls) == sorted(s.key for s in table1.make_specs(trials=3, seed=7, **GRID) if s.trial == 2)
+    assert len(read_trials(out)) == 24
+
+
+def test_a_crash_midway_keeps_finished_trials_and_a_rerun_completes_the_rest(tmp_path, base_config):
+    out = tmp_path / "run"
+    crashing = CountingTrial(interrupt_at=6)
+    with pytest.raises(KeyboardInterrupt):
+        campaign(out, base_config, trial_function=crashing)
+    assert len(read_trials(out)) == 5
+    finished = {table1.record_key(r) for r in read_trials(out)}
+
+    rest = CountingTrial()
+    campaign(out, base_config, trial_function=rest)
+    assert len(rest.calls) == 16 - 5 and not finished & set(rest.calls)
+    assert len(read_trials(out)) == 16
+
+
+def test_a_killed_process_loses_only_running_trials(tmp_path, base_config):
+    out = tmp_path / "run"
+    script = textwrap.dedent(f"""
+        import time, functools, sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from test_campaign import fake_trial
+        from layered_locomotion.experiments import table1
+
+        def slow(job):
+            time.sleep(0.15)
+            return fake_trial(job)
+
+        table1.run_table1({str(out)!r}, trials=2, seed=7, duration_s=2.0, base_config={str(base_config)!r},
+                          workers=1, quiet=True, plots=False, trial_function=slow,
+                          payloads=(0.0, 15.0), terrains=("flat", "stairs"), variants=("nominal", "stable"))
+    """)
+    process = subprocess.Popen([sys.executable, "-c", script])
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            path = out / "trials.jsonl"
+            if path.exists() and len(path.read_text().splitlines()) >= 3:
+                break
+            time.sleep(0.05)
+        os.kill(process.pid, signal.SIGKILL)
+    finally:
+        process.wait(timeout=10)
+    done = read_trials(out)
+    assert 3 <= len(done) < 16
+    rest = CountingTrial()
+    campaign(out, base_config, trial_function=rest)
+    assert len(rest.calls) == 16 - len(done)
+    assert len(read_trials(out)) == 16
+
+
+def test_torn_last_line_is_dropped(tmp_path):
+    path = tmp_path / "trials.jsonl"
+    good = {"payload_kg": 0.0, "terrain": "flat", "variant": "stable", "trial": 0}
+    path.write_text(json.dumps(good) + "\n" + '{"payload_kg": 0.0, "terr')
+    store = TrialStore(path, table1.record_key)
+    assert list(store.load()) == [(0.0, "flat", "stable", 0)]
+    assert path.read_text() == json.dumps(good) + "\n"
+    path.write_text(json.dumps(good) + "\nnot json\n" + json.dumps(good) + "\n")
+    with pytest.raises(CampaignError, match=":2"):
+        store.load()
+
+
+def test_mismatched_manifest_is_refused(tmp_path, base_config):
+    out = tmp_path / "run"
+    campaign(out, base_config, trials=1)
+    with pytest.raises(ConfigError, match="duration_s"):
+        campaign(out, base_config, trials=1, duration_s=3.0)
+    with pytest.raises(ConfigError, match="seed"):
+        campaign(out, base_config, trials=1, seed=8)
+    with pytest.raises(ConfigError, match="overrides"):
+        campaign(out, base_config, trials=1, overrides=("mpc.horizon_knots=8",))
+    edited = tmp_path / "edited.yaml"
+    edited.write_text(base_config.read_text().replace("duty_factor: 0.6", "duty_factor: 0.55"))
+    with pytest.raises(ConfigError, match="base_config"):
+        campaign(out, edited, trials=1)
+    copy = tmp_path / "copy.yaml"  # same content elsewhere: the same campaign
+    copy.write_text(base_config.read_text())
+    campaign(out, copy, trials=1)
+
+    orphan = tmp_path / "orphan"
+    orphan.mkdir()
+    (orphan / "trials.jsonl").write_text((out / "trials.jsonl").read_text())
+    with pytest.raises(ConfigError, match="campaign.json"):
+        campaign(orphan, base_config, trials=1)
+
+
+def test_a_second_run_on_the_same_directory_is_refused(tmp_path):
+    with campaign_lock(tmp_path):
+        with pytest.raises(CampaignError, match="another campaign"):
+            with campaign_lock(tmp_path):
+                pass
+
+
+# ------------------------------------------------------------- results
+
+
+def test_results_aggregation_and_outputs(tmp_path, base_config, capsys):
+    out = tmp_path / "run"
+    cells = campaign(out, base_config, trials=4, quiet=False, plots=True)
+    records = read_trials(out)
+    assert json.loads((out / "results.json").read_text()) == cells
+    assert [(c["terrain"], c["payload_kg"], c["variant"]) for c in cells][:2] == [
+        ("flat", 0.0, "nominal"), ("flat", 0.0, "stable")]
+    for cell in cells:
+        key = (cell["payload_kg"], cell["terrain"], cell["variant"])
+        mine = [r for r in records if table1.record_key(r)[:3] == key]
+        ok = [r["com_z_error"] for r in mine if r["success"]]
+        assert cell["trials"] == 4 and cell["success_rate"] == len(ok) / 4
+        assert cell["com_z_error_mean"] == pytest.approx(np.mean(ok))
+        assert cell["com_z_error_std"] == pytest.approx(np.std(ok))
+    by_cell = {(c["terrain"], c["payload_kg"], c["variant"]): c for c in cells}
+    nominal_15, stable_15 = by_cell[("flat", 15.0, "nominal")], by_cell[("flat", 15.0, "stable")]
+    assert stable_15["success_rate"] == 1.0 and stable_15["com_z_error_mean"] == pytest.approx(0.03, abs=2e-3)
+    assert nominal_15["paper_success_rate"] == 0.64 and stable_15["paper_com_z_error_mean"] == 0.017
+    assert (out / "table1_success.png").stat().st_size > 0 and (out / "table1_com_z_error.png").stat().st_size > 0
+    printed = capsys.readouterr().out
+    assert "Table I" in printed and "64/94" in printed and "stairs" in printed
+
+
+def test_aggregate_uses_successful_trials_only():
+    def record(variant, success, error):
+        return {"payload_kg": 10.0, "terrain": "flat", "variant": variant, "trial": 0, "success": success,
+                "com_z_error": error}
+
+    records = [record("stable", True, 0.01), record("stable", True, 0.03), record("stable", False, 0.5),
+               record("nominal", False, 0.2)]
+    stable, nominal = table1.aggregate(records, payloads=[10], terrains=["flat"], variants=["stable", "nominal"])
+    assert stable["trials"] == 3 and stable["success_rate"] == pytest.approx(2 / 3)
+    assert stable["com_z_error_mean"] == pytest.approx(0.02) and stable["com_z_error_std"] == pytest.approx(0.01)
+    assert nominal["success_rate"] == 0.0 and nominal["com_z_error_mean"] is None
+    assert "—" in table1.format_table1([stable, nominal], variants=["stable", "nominal"])
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_trial_exception_is_recorded_as_a_failure(tmp_path, base_config, workers):
+    out = tmp_path / "run"
+    cells = campaign(out, base_config, trials=1, trial_function=raising_trial, workers=workers)
+    records = read_trials(out)
+    assert len(records) == 8
+    (failed,) = [r for r in records if r["exception"]]
+    assert failed["terrain"] == "stairs" and failed["variant"] == "stable" and failed["success"] is False
+    assert "ValueError: boom in the controller" in failed["exception"]
+    assert failed["command"]["forward_speed"] == table1.sample_trial(failed["seed"]).forward_speed
+    cell = next(c for c in cells if c["terrain"] == "stairs" and c["variant"] == "stable" and c["payload_kg"] == 0)
+    assert cell["success_rate"] == 0.0 and cell["exceptions"] == 1
+
+
+# ------------------------------------------------------------- executors
+
+
+def test_process_pool_gives_the_in_process_results(tmp_path, base_config):
+    campaign(tmp_path / "serial", base_config)
+    campaign(tmp_path / "pool", base_config, workers=2)
+    assert without_timing(read_trials(tmp_path / "serial")) == without_timing(read_trials(tmp_path / "pool"))
+
+
+def test_dask_executor_gives_the_local_results(tmp_path, base_config):
+    pytest.importorskip("distributed")
+    from layered_locomotion.experiments.executors import DaskExecutor
+
+    campaign(tmp_path / "local", base_config, trials=1)
+    executor = DaskExecutor(workers=1, processes=False)
+    campaign(tmp_path / "dask", base_config, trials=1, executor=executor, trial_function=raising_trial)
+    local = without_timing(read_trials(tmp_path / "local"))
+    remote = without_timing(read_trials(tmp_path / "dask"))
+    failed = [key for key, record in remote.items() if record["exception"]]
+    assert failed == [(0.0, "stairs", "stable", 0)] and "boom" in remote[failed[0]]["exception"]
+    assert {k: v for k, v in remote.items() if k not in failed} == {k: v for k, v in local.items() if k not in failed}
+
+
+def test_a_dead_worker_stops_the_campaign_and_a_rerun_resumes(tmp_path, base_config):
+    out = tmp_path / "run"
+    with pytest.raises(ExecutorError, match="worker process died"):
+        campaign(out, base_config, workers=2, trial_function=dying_trial)
+    done = read_trials(out)
+    assert len(done) < 16 and (15.0, "stairs", "stable", 1) not in {table1.record_key(r) for r in done}
+    rest = CountingTrial()
+    campaign(out, base_config, trial_function=rest)
+    assert len(rest.calls) == 16 - len(done)
+
+
+def test_dask_executor_without_dask_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import fails as if not installed
+    with pytest.raises(ConfigError, match=r"layered-locomotion\[dask\]"):
+        make_executor("dask", workers=1)
+
+
+def test_executor_factory():
+    assert isinstance(make_executor("local", workers=1), InProcessExecutor)
+    pool = make_executor("local", workers=2)
+    assert isinstance(pool, LocalProcessExecutor)
+    pool.close()
+    with pytest.raises(ConfigError, match="unknown executor"):
+        make_executor("ray", workers=2)
+    with pytest.raises(ConfigError, match="--executor dask"):
+        make_executor("local", workers=2, scheduler_address="tcp://127.0.0.1:1")
+
+
+def test_cli_rejects_table1_flags_for_other_experiments(tmp_path, capsys):
+    from layered_locomotion.cli import main
+
+    assert main(["experiment", "fig1", "--out", str(tmp_path), "--trials", "3"]) == 2
+    assert "only for `experiment table1`" in capsys.readouterr().err
+    assert main(["experiment", "table1", "--out", str(tmp_path), "--terrains", "ice"]) == 2
+    assert "unknown terrains" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------- one real trial
+
+
+def test_one_real_aliengo_trial(tmp_path):
+    """A 1.5 s Aliengo trial through the default base config (~10 s)."""
+    out = tmp_path / "real"
+    cells = table1.run_table1(out, trials=1, payloads=[0], terrains=["flat"], variants=["stable"], duration_s=1.5,
+                              base_config=table1.default_base_config(REPO), workers=1, quiet=True, plots=False)
+    (record,) = read_trials(out)
+    for name in ("success", "fell_time_s", "fallbacks", "wall_time_s", "real_time_factor", "command",
+                 "terrain_params", "com_z_error", "seed", "overrides"):
+        assert name in record
+    assert record["exception"] is None and record["sim_time_s"] > 0
+    assert math.isfinite(record["com_z_error"]) and 0 <= record["com_z_error"] < 0.2
+    assert cells[0]["trials"] == 1
