@@ -174,6 +174,25 @@ def test_trial_config_applies_the_sample(base_config):
     assert sampled["terrain_params"] == {"kind": "flat"}
 
 
+def test_variant_overrides_reach_only_their_variant(tmp_path, base_config):
+    from layered_locomotion.config.stack import read_yaml
+
+    settings = table1.CampaignSettings(
+        read_yaml(base_config), str(base_config), 2.0, 0,
+        variant_overrides={"stable": ("mpc.k1=[1.0, 1.0, 10.0]",)},
+    )
+    stable, nominal = (
+        table1.make_specs(trials=1, seed=0, payloads=[0], terrains=["flat"], variants=[variant])[0]
+        for variant in ("stable", "nominal")
+    )
+    assert table1.trial_config(table1.TrialJob(stable, settings))[0].mpc.k1 == (1.0, 1.0, 10.0)
+    assert not hasattr(table1.trial_config(table1.TrialJob(nominal, settings))[0].mpc, "k1")
+    assert settings.manifest()["variant_overrides"] == {"stable": ["mpc.k1=[1.0, 1.0, 10.0]"]}
+    # A stable-only key given to every trial fails before any trial runs, naming the field.
+    with pytest.raises(ConfigError, match="k1"):
+        campaign(tmp_path / "bad", base_config, overrides=("mpc.k1=[1.0, 1.0, 10.0]",))
+
+
 # ------------------------------------------------------------- store and resume
 
 

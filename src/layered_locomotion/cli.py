@@ -73,9 +73,6 @@ def _cmd_table1(args: argparse.Namespace) -> int:
 
     from layered_locomotion.experiments import table1
 
-    if args.set_nominal or args.set_stable:
-        raise ConfigError("table1 takes --set KEY=VALUE (every trial), not --set-nominal/--set-stable")
-
     def _split(text: str | None, default: tuple) -> tuple:
         return tuple(part.strip() for part in text.split(",") if part.strip()) if text else default
 
@@ -99,6 +96,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             duration_s=args.duration if args.duration is not None else table1.DEFAULT_DURATION_S,
             base_config=args.base_config,
             overrides=tuple(args.set or ()),
+            variant_overrides={"nominal": tuple(args.set_nominal), "stable": tuple(args.set_stable)},
             workers=args.workers,
             executor=args.executor or "local",
             scheduler_address=args.scheduler_address,

@@ -220,6 +220,9 @@ class CampaignSettings:
         duration_s: simulated duration of each trial [s].
         seed: campaign seed.
         overrides: ``dotted.key=value`` applied to every trial after the trial's own.
+        variant_overrides: variant -> ``dotted.key=value`` applied last to that
+            variant's trials only (options only one MPC kind has, e.g. the
+            stable MPC's gains: the strict config rejects them for the other).
     """
 
     base_config: Mapping[str, Any]
@@ -227,6 +230,11 @@ class CampaignSettings:
     duration_s: float
     seed: int
     overrides: tuple[str, ...] = ()
+    variant_overrides: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def overrides_for(self, variant: str) -> list[str]:
+        """Every override of a trial of ``variant``, after the trial's own."""
+        return [*self.overrides, *self.variant_overrides.get(variant, ())]
 
     def manifest(self) -> dict[str, Any]:
         """``campaign.json``: everything a trial depends on besides its spec."""
@@ -240,6 +248,7 @@ class CampaignSettings:
             "duration_s": self.duration_s,
             "seed": self.seed,
             "overrides": list(self.overrides),
+            "variant_overrides": {k: list(v) for k, v in sorted(self.variant_overrides.items()) if v},
             "sampling": {
                 "forward_speed": FORWARD_SPEED_RANGE,
                 "yaw_rate": YAW_RATE_RANGE,
@@ -315,11 +324,11 @@ def trial_config(job: TrialJob) -> tuple[StackConfig, list[str], dict[str, Any]]
     """The validated stack config of a trial, its overrides and its sampled parameters."""
     settings = job.settings
     base = config_from_dict(
-        apply_overrides(copy.deepcopy(dict(settings.base_config)), settings.overrides),
+        apply_overrides(copy.deepcopy(dict(settings.base_config)), settings.overrides_for(job.spec.variant)),
         source=settings.base_config_path,
     )
     overrides, sampled = trial_overrides(job.spec, settings, start_time_s=start_time_of(base))
-    overrides = [*overrides, *settings.overrides]
+    overrides = [*overrides, *settings.overrides_for(job.spec.variant)]
     data = apply_overrides(copy.deepcopy(dict(settings.base_config)), overrides)
     return config_from_dict(data, source=f"{settings.base_config_path} ({job.spec})"), overrides, sampled
 
@@ -668,6 +677,7 @@ def run_table1(
     duration_s: float = DEFAULT_DURATION_S,
     base_config: str | Path | None = None,
     overrides: Sequence[str] = (),
+    variant_overrides: Mapping[str, Sequence[str]] | None = None,
     workers: int = 2,
     executor: str | TrialExecutor = "local",
     scheduler_address: str | None = None,
@@ -685,6 +695,7 @@ def run_table1(
         variants: MPC kinds. seed: campaign seed. duration_s: per trial [s].
         base_config: stack YAML (default :func:`default_base_config`).
         overrides: ``dotted.key=value`` applied to every trial.
+        variant_overrides: variant -> overrides for that variant's trials only.
         workers: parallel trials (``local``: processes, 1 = in-process; ``dask``: local cluster size).
         executor: ``"local"``, ``"dask"``, or a :class:`TrialExecutor` instance.
         scheduler_address: Dask scheduler (``tcp://host:8786``); none starts a LocalCluster.
@@ -698,6 +709,7 @@ def run_table1(
     settings = CampaignSettings(
         base_config=data, base_config_path=str(path), duration_s=float(duration_s), seed=int(seed),
         overrides=tuple(overrides),
+        variant_overrides={k: tuple(v) for k, v in (variant_overrides or {}).items()},
     )
     _check_settings(settings, variants)
     specs = make_specs(trials=trials, payloads=payloads, terrains=terrains, variants=variants, seed=seed)
@@ -737,8 +749,10 @@ def _check_settings(settings: CampaignSettings, variants: Sequence[str]) -> None
     if not settings.duration_s > 0:
         raise ConfigError(f"duration must be positive, got {settings.duration_s} s", path="duration")
     for variant in variants:
-        data = apply_overrides(copy.deepcopy(dict(settings.base_config)), settings.overrides)
-        data = apply_overrides(data, [f"mpc.kind={json.dumps(variant)}", f"schedule.duration_s={settings.duration_s}"])
+        data = apply_overrides(copy.deepcopy(dict(settings.base_config)), [
+            f"mpc.kind={json.dumps(variant)}", f"schedule.duration_s={settings.duration_s}",
+            *settings.overrides_for(variant),
+        ])
         start_time_of(config_from_dict(data, source=f"{settings.base_config_path} (variant {variant})"))
 
 
