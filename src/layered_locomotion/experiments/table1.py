@@ -70,8 +70,21 @@ TERRAINS: tuple[str, ...] = ("flat", "stairs")
 VARIANTS: tuple[str, ...] = ("nominal", "stable")
 DEFAULT_TRIALS = 50
 DEFAULT_SEED = 0
-DEFAULT_DURATION_S = 5.0  # [s]: ~30 s wall per trial here; see docs/experiments.md
-BASE_CONFIG_CANDIDATES = ("configs/aliengo_trot.yaml", "configs/aliengo_trot_flat.yaml")
+DEFAULT_DURATION_S = 10.0  # [s]: ~8 s wall per trial with 2 workers here; see docs/experiments.md
+BASE_CONFIG_CANDIDATES = ("configs/aliengo_table1.yaml", "configs/aliengo_trot_flat.yaml")
+
+DEFAULT_VARIANT_OVERRIDES: dict[str, tuple[str, ...]] = {
+    # The paper's quadruped gains K1 = diag(1, 1, 10), K2 = diag(1, 4, 10)
+    # (DESIGN §3), a faster adaptation, and θ̂ in the prediction: the stable
+    # MPC's own options, which the shared base config cannot hold.
+    "stable": (
+        "mpc.k1=[1.0,1.0,10.0]",
+        "mpc.k2=[1.0,4.0,10.0]",
+        "mpc.adaptation_gain=10.0",
+        "mpc.predict_with_estimate=true",
+    ),
+}
+"""Per-variant overrides used for a variant when none are given for it."""
 
 FORWARD_SPEED_RANGE = (0.1, 0.3)  # [m/s]
 YAW_RATE_RANGE = (-0.2, 0.2)  # [rad/s]
@@ -606,7 +619,7 @@ def plot_table1(out_dir: Path, cells: Sequence[Mapping[str, Any]], *, variants: 
 
 
 def default_base_config(root: Path | None = None) -> Path:
-    """``configs/aliengo_trot.yaml`` if it exists, else ``configs/aliengo_trot_flat.yaml``,
+    """``configs/aliengo_table1.yaml`` if it exists, else ``configs/aliengo_trot_flat.yaml``,
     relative to ``root`` (default: the working directory, then this source checkout)."""
     roots = [root] if root is not None else [Path.cwd(), Path(__file__).resolve().parents[3]]
     for base in roots:
@@ -709,7 +722,7 @@ def run_table1(
     settings = CampaignSettings(
         base_config=data, base_config_path=str(path), duration_s=float(duration_s), seed=int(seed),
         overrides=tuple(overrides),
-        variant_overrides={k: tuple(v) for k, v in (variant_overrides or {}).items()},
+        variant_overrides=_variant_overrides(variant_overrides),
     )
     _check_settings(settings, variants)
     specs = make_specs(trials=trials, payloads=payloads, terrains=terrains, variants=variants, seed=seed)
@@ -741,6 +754,16 @@ def run_table1(
     if not quiet:
         print(format_table1(cells, variants=variants))
     return cells
+
+
+def _variant_overrides(given: Mapping[str, Sequence[str]] | None) -> dict[str, tuple[str, ...]]:
+    """The given per-variant overrides; a variant given none gets its
+    :data:`DEFAULT_VARIANT_OVERRIDES` (``None``: all defaults)."""
+    merged = {variant: tuple(values) for variant, values in DEFAULT_VARIANT_OVERRIDES.items()}
+    for variant, values in (given or {}).items():
+        if values:
+            merged[variant] = tuple(values)
+    return merged
 
 
 def _check_settings(settings: CampaignSettings, variants: Sequence[str]) -> None:
