@@ -74,8 +74,11 @@ class PeriodicGait:
         stands until the gait starts) begins at ``-inf``."""
         t0, f, offset = self.start_time, self.frequency, self.offsets[name]
         intervals: list[tuple[float, float]] = []
-        if begin < t0 and not offset < self.duty_factor:
-            intervals.append((-math.inf, t0))  # lifts as soon as the gait starts
+        if begin < t0:
+            # Standing from the start until the first lift-off: at t0 if the
+            # foot's phase is already past the duty factor, else later.
+            first_lift = t0 + (self.duty_factor - offset) / f if offset < self.duty_factor else t0
+            intervals.append((-math.inf, first_lift))
         cycle = math.floor(self._cycles(name, max(begin, t0))) - 1
         while True:
             touchdown = t0 + (cycle - offset) / f
@@ -85,4 +88,8 @@ class PeriodicGait:
                 return intervals
             if lift_off <= begin or lift_off <= t0:  # [touchdown, lift_off) is closed-open
                 continue
-            intervals.append((-math.inf if touchdown <= t0 else touchdown, lift_off))
+            if touchdown <= t0:  # the stance the gait starts in
+                if not intervals:
+                    intervals.append((-math.inf, lift_off))
+                continue
+            intervals.append((touchdown, lift_off))

@@ -1,5 +1,6 @@
 """Periodic-gait planner: contact schedule, Raibert/capture-point footholds on
-the terrain, swing-foot trajectories and a velocity-command CoM reference."""
+the terrain (kept off step edges), swing-foot trajectories over the terrain
+and a velocity-command CoM reference with a heading."""
 
 from __future__ import annotations
 
@@ -12,12 +13,12 @@ from layered_locomotion.config.robot import robot_corners
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.planner import TrajectoryPlanner
 from layered_locomotion.messages import GRAVITY, ContactPhase, ContactPlan, PlannerOutput, RobotState
+from layered_locomotion.planning.footholds import FootholdSelector
 from layered_locomotion.planning.gait import TROT_OFFSETS, PeriodicGait
 from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
-from layered_locomotion.planning.quintic import QuinticSpline
 from layered_locomotion.planning.swing import SwingTrajectory
-from layered_locomotion.planning.velocity_reference import VelocityCommandTrajectory
-from layered_locomotion.rotations import yaw_rotation
+from layered_locomotion.planning.velocity_reference import HeightProfile, VelocityCommandTrajectory
+from layered_locomotion.rotations import yaw_of, yaw_rotation
 from layered_locomotion.terrain import TerrainHeight, terrain_boxes, terrain_rng
 
 GAIT_OFFSETS = {"trot": TROT_OFFSETS}
@@ -40,11 +41,26 @@ def planner_terrain(terrain) -> TerrainHeight:
     return TerrainHeight(terrain_boxes(terrain, terrain_rng(terrain, np.random.default_rng(0))))
 
 
+MAX_SAG = 0.1
+"""Largest shortfall of the CoM height below its reference [m] assumed for the hips."""
+
+STEP_HEIGHT = 0.01
+"""A swing whose path crosses ground heights differing by more than this [m]
+goes over a step (``step_swing`` shapes it)."""
+
+
 class GaitPlanner(TrajectoryPlanner):
     """See :class:`GaitPlannerConfig`. Footholds: at the middle of each future
     stance, the foot goes under its hip on the reference trajectory, plus
-    ``capture_gain √(h/g) (v_measured − v_command)``, at the terrain height.
-    A foot on the ground stays where it is measured."""
+    ``capture_gain √(h/g) (v_measured − v_command)``, moved off step edges
+    (:class:`~layered_locomotion.planning.footholds.FootholdSelector`), at the
+    terrain height. A foot on the ground stays where it is measured. The CoM
+    reference (:class:`VelocityCommandTrajectory`) carries the commanded
+    heading (``heading_at``, ``yaw_rate_at``), which a whole-body controller
+    can follow. Its height goes (:class:`HeightProfile`) to ``com_height``
+    above the mean height of the feet's current or next placements (one per
+    foot: looking further ahead would crouch the hind legs before they step
+    down a ledge)."""
 
     def __init__(self, config: GaitPlannerConfig, context: BuildContext) -> None:
         self.config = config
@@ -65,7 +81,7 @@ class GaitPlanner(TrajectoryPlanner):
         self.terrain = planner_terrain(context.scenario.terrain)
         self._hips: dict[str, np.ndarray] = {}
         self._lift_off: dict[str, tuple[float, np.ndarray]] = {}
-        self._height: QuinticSpline | None = None
+        self._height: HeightProfile | None = None
         self._heading0 = 0.0
 
     # ------------------------------------------------------------------ layer
@@ -83,8 +99,29 @@ class GaitPlanner(TrajectoryPlanner):
         }
         feet_height = float(np.mean([initial_state.contact_positions[n][2] for n in self.corners]))
         self._nominal_height = self.config.com_height if self.config.com_height is not None else com[2] - feet_height
-        self._height = QuinticSpline([0.0], [[0.0, 0.0, com[2]]])
+        self._height = HeightProfile.constant(float(com[2]))
+        self._pitch = HeightProfile.constant(0.0)
+        front = [n for n in self.corners if self._hips[n][0] > 0.0]
+        rear = [n for n in self.corners if self._hips[n][0] <= 0.0]
+        self._pitch_pairs = (front, rear) if front and rear else None
+        self._pitch_base = (
+            float(np.mean([self._hips[n][0] for n in front]) - np.mean([self._hips[n][0] for n in rear]))
+            if self._pitch_pairs
+            else 1.0
+        )
+        rules = self.config.footholds
+        self.footholds = FootholdSelector(
+            self.terrain,
+            flat_radius=rules.flat_radius,
+            level_tolerance=rules.level_tolerance,
+            thigh_length=rules.thigh_length,
+            calf_length=rules.calf_length,
+            leg_clearance=rules.leg_clearance,
+            max_shift=rules.max_shift,
+        )
         self._lift_off = {n: (0.0, np.array(initial_state.contact_positions[n], float)) for n in self.corners}
+        self._path = np.array(com[:2], float)  # a point of the commanded path (lateral tracking)
+        self._path_time: float | None = None
 
     def heading(self, time: float) -> float:
         """Commanded heading at ``time`` [rad]."""
@@ -98,9 +135,12 @@ class GaitPlanner(TrajectoryPlanner):
         command = (config.forward_speed, config.lateral_speed) if moving else (0.0, 0.0)
         yaw_rate = config.yaw_rate if moving else 0.0
         heading = self.heading(time)
-        current_height = float(self._height.sample([time]).com_position[0, 2])
+        current_height, current_rate = self._height.state(time)
+        current_pitch, pitch_rate = self._pitch.state(time)
 
-        def reference(height: QuinticSpline) -> VelocityCommandTrajectory:
+        path_offset = self._path_offset(state, time, heading, command)
+
+        def reference(height: HeightProfile) -> VelocityCommandTrajectory:
             return VelocityCommandTrajectory(
                 start_time=time,
                 origin=state.centroidal.com_position,
@@ -108,49 +148,135 @@ class GaitPlanner(TrajectoryPlanner):
                 body_velocity=command,
                 yaw_rate=yaw_rate,
                 height=height,
+                path_offset=path_offset,
+                path_rate=config.path_gain,
+                pitch=pitch,
             )
 
-        provisional = reference(QuinticSpline([time], [[0.0, 0.0, current_height]]))
+        pitch = self._pitch
+
+        provisional = reference(HeightProfile.constant(current_height))
         velocity_error = (state.com_velocity - provisional.sample([time]).com_velocity[0])[:2]
         capture = config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2]) * velocity_error
 
+        # How far the body is below its reference now (a load the controllers
+        # do not know about): the hips will be that much lower at touchdown.
+        sag = min(max(current_height - float(state.centroidal.com_position[2]), 0.0), MAX_SAG)
         phases: dict[str, tuple[ContactPhase, ...]] = {}
         swings = {}
-        planned_heights = []
+        planned_heights, grounds = [], {}
         for name in self.corners:
             if gait.in_stance(name, time):
                 self._lift_off[name] = (time, np.array(state.contact_positions[name], float))
             placements = []
+            swinging = not gait.in_stance(name, time)
             for touchdown, lift_off in gait.stance_intervals(name, time, time + config.horizon_s):
                 if touchdown <= time:
                     position = np.array(state.contact_positions[name], float)
                     rotation = yaw_rotation(self.heading(time))
                 else:
                     middle = 0.5 * (touchdown + lift_off)
-                    sample = provisional.sample([middle]).com_position[0]
+                    com_xy, hip_xy = provisional.horizontal([middle, touchdown])
                     yaw = provisional.heading_at(middle)
-                    xy = sample[:2] + yaw_rotation(yaw)[:2, :2] @ self._hips[name] + capture
+                    xy = com_xy + yaw_rotation(yaw)[:2, :2] @ self._hips[name] + capture
+                    if self.footholds.enabled:
+                        xy = self.footholds.select(
+                            name,
+                            touchdown,
+                            xy,
+                            yaw,
+                            foot_height=self._clearance[name],
+                            hip=self._hip_at(provisional, hip_xy, name, touchdown, sag),
+                            latch=swinging and not placements,  # the next foothold of a swinging foot
+                        )
                     position = np.array([xy[0], xy[1], self.terrain(xy[0], xy[1]) + self._clearance[name]])
                     rotation = yaw_rotation(yaw)
+                if not placements:  # the foot's current or next placement
+                    planned_heights.append(position[2])
+                    grounds[name] = self.terrain(float(position[0]), float(position[1]))
                 placements.append(ContactPhase(touchdown, lift_off, position, rotation))
-                planned_heights.append(position[2])
             phases[name] = tuple(placements)
             if not gait.in_stance(name, time) and placements:
                 _, lift_position = self._lift_off[name]
                 earlier = gait.stance_intervals(name, time - gait.period, time)
                 lift_time = max((end for _, end in earlier if end <= time), default=time)
-                swings[name] = SwingTrajectory(
-                    start_time=lift_time,
-                    end_time=placements[0].start_time,
-                    start=lift_position,
-                    end=placements[0].position,
-                    apex=config.swing_apex,
-                )
+                swings[name] = self._swing(name, lift_time, lift_position, placements[0])
         target = float(np.mean(planned_heights)) + self._nominal_height
-        self._height = QuinticSpline([time, time + config.height_blend_s], [[0, 0, current_height], [0, 0, target]])
+        self._height = HeightProfile(
+            start_time=time, height=current_height, velocity=current_rate, target=target, settle_s=config.height_blend_s
+        )
+        self._pitch = pitch = HeightProfile(
+            start_time=time,
+            height=current_pitch,
+            velocity=pitch_rate,
+            target=self._pitch_target(grounds),
+            settle_s=config.height_blend_s,
+        )
         return PlannerOutput(
             tick=tick,
             contact_plan=ContactPlan(phases=phases, corners=self.corners),
             com_trajectory=reference(self._height),
             swing_trajectories=swings,
+        )
+
+    def _path_offset(self, state: RobotState, time: float, heading: float, command) -> np.ndarray | None:
+        """Lateral offset [m] from the measured CoM to the commanded path (the
+        commanded velocity integrated since the start), at most ``path_leash``;
+        the path keeps no error along the heading (speed is not made up)."""
+        if self.config.path_gain <= 0:
+            return None
+        com = np.asarray(state.centroidal.com_position[:2], float)
+        if self._path_time is not None:
+            self._path = self._path + yaw_rotation(heading)[:2, :2] @ np.asarray(command, float) * (time - self._path_time)
+        self._path_time = time
+        normal = np.array([-math.sin(heading), math.cos(heading)])
+        lateral = float(np.clip((self._path - com) @ normal, -self.config.path_leash, self.config.path_leash))
+        self._path = com + lateral * normal
+        return lateral * normal
+
+    def _pitch_target(self, grounds: dict[str, float]) -> float:
+        """``pitch_gain`` times the ground's slope from the rear to the front
+        feet's placements [rad], positive nose down."""
+        if self.config.pitch_gain == 0.0 or self._pitch_pairs is None or len(grounds) < len(self.corners):
+            return 0.0
+        front, rear = self._pitch_pairs
+        drop = float(np.mean([grounds[n] for n in rear]) - np.mean([grounds[n] for n in front]))
+        return self.config.pitch_gain * math.atan2(drop, self._pitch_base)
+
+    def _hip_at(
+        self, reference: VelocityCommandTrajectory, com_xy: np.ndarray, name: str, time: float, sag: float = 0.0
+    ) -> np.ndarray:
+        """Where ``name``'s hip will be at ``time`` [m]: above its nominal foot
+        position (the stance at reset) relative to the reference CoM ``com_xy``
+        then, ``footholds.hip_height`` above the current height profile at
+        ``time`` (the body rises or comes down with the steps) less ``sag``
+        (how far the measured CoM is below its reference now)."""
+        xy = com_xy + yaw_rotation(reference.heading_at(time))[:2, :2] @ self._hips[name]
+        height, _ = self._height.state(time)  # the previous call's profiles, not replaced yet
+        pitch, _ = self._pitch.state(time)
+        tilt = -math.sin(pitch) * float(self._hips[name][0])  # nose down: front hips lower
+        return np.array([xy[0], xy[1], height - sag + tilt + self.config.footholds.hip_height])
+
+    def _swing(self, name: str, lift_time: float, lift_position: np.ndarray, landing: ContactPhase) -> SwingTrajectory:
+        """Swing from the lift-off point to the next foothold, clearing the
+        highest ground under the foot's path and under the shin behind it by
+        the apex; over a step, the foot rises before it moves."""
+        config = self.config
+        rules = config.footholds
+        heading = yaw_of(landing.rotation)
+        # The foot's path, and behind it where the shin passes (knees backwards).
+        highest, lowest = self.footholds.path_height(
+            lift_position, landing.position, heading, behind=0.5 * rules.calf_length
+        )
+        crosses_step = highest - lowest > STEP_HEIGHT
+        return SwingTrajectory(
+            start_time=lift_time,
+            end_time=landing.start_time,
+            start=lift_position,
+            end=landing.position,
+            apex=config.swing_apex,
+            obstacle_height=highest + self._clearance[name],
+            lift_velocity=config.swing_lift_velocity,
+            touchdown_velocity=config.swing_touchdown_velocity,
+            **(config.step_swing.model_dump() if crosses_step else {}),
         )

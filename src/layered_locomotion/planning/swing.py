@@ -23,45 +23,105 @@ def _blend(s: float) -> tuple[float, float, float]:
     return value, first, second
 
 
+def _hermite(duration: float, p0: float, v0: float, p1: float, v1: float) -> np.ndarray:
+    """Coefficients ``c`` of ``p(τ) = Σ c_i τ^i`` on [0, duration] with the given
+    end positions and velocities and zero end accelerations."""
+    T = duration
+    matrix = np.array([[T**3, T**4, T**5], [3 * T**2, 4 * T**3, 5 * T**4], [6 * T, 12 * T**2, 20 * T**3]])
+    rhs = np.array([p1 - p0 - v0 * T, v1 - v0, 0.0])
+    c3, c4, c5 = np.linalg.solve(matrix, rhs)
+    return np.array([p0, v0, 0.0, c3, c4, c5])
+
+
+def _evaluate(c: np.ndarray, tau: float) -> tuple[float, float, float]:
+    position = c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))))
+    velocity = c[1] + tau * (2 * c[2] + tau * (3 * c[3] + tau * (4 * c[4] + tau * 5 * c[5])))
+    acceleration = 2 * c[2] + tau * (6 * c[3] + tau * (12 * c[4] + tau * 20 * c[5]))
+    return position, velocity, acceleration
+
+
 class SwingTrajectory:
-    """Foot path from lift-off to touchdown: horizontal motion along a quintic
-    blend, vertical motion up to ``apex`` above the higher end point at
-    mid-swing and down again, each half a quintic blend. Position, velocity and
-    acceleration are continuous (zero velocity and acceleration at lift-off,
-    apex height and touchdown). Outside [start, end] the foot rests at the ends.
+    """Foot path from lift-off to touchdown (swing duration ``T``).
+
+    Vertical: up to ``top`` during the first ``rise_fraction`` of the swing,
+    level at ``top``, and down during the last ``fall_fraction``; rise and
+    fall are quintics with zero acceleration at their ends. The foot leaves the
+    ground at ``lift_velocity`` upwards and meets it at ``touchdown_velocity``
+    downwards (0 by default). ``top`` is ``apex`` above the higher of the two
+    end points and ``obstacle_height`` (e.g. the highest ground along the path
+    plus the foot's radius).
+
+    Horizontal: a quintic blend (zero velocity and acceleration at its ends)
+    over ``[move_start T, move_end T]`` of the swing.
+
+    The defaults (rise and fall 0.5, move over the whole swing) are the plain
+    swing: apex at mid-swing. Over a step a planner can make the foot rise
+    before it moves towards the edge and finish moving before it comes down.
+    Position, velocity and acceleration are continuous inside the swing.
+    Outside [start, end] the foot rests at the ends with zero velocity.
 
     Args:
         start_time, end_time: lift-off and touchdown times [s].
         start, end: lift-off and touchdown positions [m].
-        apex: clearance above the higher end point [m].
+        apex: clearance above the higher end point (or the obstacle) [m].
+        obstacle_height: lowest height [m] the foot must clear (``None``: none).
+        lift_velocity, touchdown_velocity: vertical speeds at the ends [m/s] (>= 0).
+        rise_fraction, fall_fraction: in (0, 1], summing to at most 1.
+        move_start, move_end: 0 <= move_start < move_end <= 1.
     """
 
-    def __init__(self, *, start_time: float, end_time: float, start: np.ndarray, end: np.ndarray, apex: float) -> None:
+    def __init__(
+        self,
+        *,
+        start_time: float,
+        end_time: float,
+        start: np.ndarray,
+        end: np.ndarray,
+        apex: float,
+        obstacle_height: float | None = None,
+        lift_velocity: float = 0.0,
+        touchdown_velocity: float = 0.0,
+        rise_fraction: float = 0.5,
+        fall_fraction: float = 0.5,
+        move_start: float = 0.0,
+        move_end: float = 1.0,
+    ) -> None:
         if not end_time > start_time:
             raise ValueError("swing must end after it starts")
+        if not (0.0 < rise_fraction <= 1.0 and 0.0 < fall_fraction <= 1.0 and rise_fraction + fall_fraction <= 1.0 + 1e-12):
+            raise ValueError(f"rise and fall fractions must lie in (0, 1] and sum to at most 1, got {rise_fraction}, {fall_fraction}")
+        if not 0.0 <= move_start < move_end <= 1.0:
+            raise ValueError(f"need 0 <= move_start < move_end <= 1, got {move_start}, {move_end}")
+        if lift_velocity < 0 or touchdown_velocity < 0:
+            raise ValueError("lift and touchdown speeds must be non-negative")
         self.start_time, self.end_time = start_time, end_time
         self.start, self.end = np.asarray(start, float), np.asarray(end, float)
-        self.top = max(self.start[2], self.end[2]) + apex
+        highest = max(self.start[2], self.end[2])
+        if obstacle_height is not None:
+            highest = max(highest, float(obstacle_height))
+        self.top = highest + apex
+        duration = end_time - start_time
+        self._rise_time, self._fall_time = rise_fraction * duration, fall_fraction * duration
+        self._move_start, self._move_time = move_start * duration, (move_end - move_start) * duration
+        self._rise = _hermite(self._rise_time, self.start[2], lift_velocity, self.top, 0.0)
+        self._fall = _hermite(self._fall_time, self.top, 0.0, self.end[2], -touchdown_velocity)
 
     def __call__(self, time: float) -> SwingSample:
         duration = self.end_time - self.start_time
-        s = (time - self.start_time) / duration
-        value, first, second = _blend(s)
+        value, first, second = _blend((time - self.start_time - self._move_start) / self._move_time)
         delta = self.end - self.start
         position = self.start + value * delta
-        velocity = first / duration * delta
-        acceleration = second / duration**2 * delta
-        # Vertical: two half-swings.
-        half = duration / 2
-        if s < 0.5:
-            z0, z1, u = self.start[2], self.top, (time - self.start_time) / half
+        velocity = first / self._move_time * delta
+        acceleration = second / self._move_time**2 * delta
+        tau = min(max(time - self.start_time, 0.0), duration)
+        if tau < self._rise_time:
+            z = _evaluate(self._rise, tau)
+        elif tau < duration - self._fall_time:
+            z = (self.top, 0.0, 0.0)
         else:
-            z0, z1, u = self.top, self.end[2], (time - self.start_time - half) / half
-        zv, zf, zs = _blend(u)
-        position[2] = z0 + zv * (z1 - z0)
-        velocity[2] = zf / half * (z1 - z0)
-        acceleration[2] = zs / half**2 * (z1 - z0)
-        if not 0.0 <= s <= 1.0:
+            z = _evaluate(self._fall, tau - (duration - self._fall_time))
+        position[2], velocity[2], acceleration[2] = z
+        if not self.start_time <= time <= self.end_time:
             velocity[:] = 0.0
             acceleration[:] = 0.0
         return SwingSample(position, velocity, acceleration)

@@ -12,8 +12,10 @@ world-frame force at every corner of every stance contact. Hard constraints:
 
 Tasks (weighted least squares, :mod:`.qp_tasks`): the MPC's corner forces of
 the knot in effect, centroidal momentum rate towards the MPC's predicted CoM,
-velocity and angular momentum, base orientation (upright, initial yaw),
-swing-foot trajectories from the plan, nominal posture.
+velocity and angular momentum, base orientation (upright, at the plan's
+heading and yaw rate when its CoM trajectory has one — see
+:func:`heading_reference` — else at the initial heading), swing-foot
+trajectories from the plan, nominal posture.
 
 One persistent ``proxsuite.proxqp.dense.QP`` per stance set (its size depends
 on it) is warm-started from its previous solution and updated with
@@ -47,7 +49,7 @@ from layered_locomotion.config.robot import ModelRobot
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.wbc import WholeBodyController
 from layered_locomotion.messages import GRAVITY, ContactPhase, MpcSolution, PlannerOutput, RobotState, WbcCommand
-from layered_locomotion.rotations import yaw_only
+from layered_locomotion.rotations import yaw_only, yaw_rotation
 from layered_locomotion.wbc.qp_config import WholeBodyQpConfig
 from layered_locomotion.wbc.qp_model import RobotTerms, RobotTermsBuilder
 from layered_locomotion.wbc.qp_tasks import (
@@ -65,6 +67,44 @@ from layered_locomotion.wbc.qp_tasks import (
 
 _UNLIMITED_TORQUE = 1e4  # [N m] stands for "no limit": finite, moderate bounds keep ProxQP well scaled
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+
+
+def heading_reference(plan: PlannerOutput, time: float) -> tuple[float, float] | None:
+    """The plan's heading [rad] and yaw rate [rad/s] at ``time``, or ``None``.
+
+    A planner gives a heading by a CoM trajectory with ``heading_at(t)`` [rad]
+    (e.g. the gait planner's velocity-command trajectory, whose heading turns
+    at the commanded yaw rate) and optionally ``yaw_rate_at(t)`` [rad/s]; without
+    the latter the rate is the central difference of ``heading_at`` over ±1 ms.
+    """
+    trajectory = getattr(plan, "com_trajectory", None)  # (a test's partial plan may have none)
+    heading_at = getattr(trajectory, "heading_at", None)
+    if heading_at is None:
+        return None
+    yaw_rate_at = getattr(trajectory, "yaw_rate_at", None)
+    if yaw_rate_at is not None:
+        rate = float(yaw_rate_at(time))
+    else:
+        step = 1e-3
+        rate = (float(heading_at(time + step)) - float(heading_at(time - step))) / (2 * step)
+    return float(heading_at(time)), rate
+
+
+def pitch_reference(plan: PlannerOutput, time: float) -> float:
+    """The plan's base pitch [rad] at ``time`` (positive: nose down, about the
+    heading's lateral axis): ``plan.com_trajectory.pitch_at(t)`` if it has one
+    (the gait planner's, following the ground's slope on stairs), else 0."""
+    pitch_at = getattr(getattr(plan, "com_trajectory", None), "pitch_at", None)
+    return 0.0 if pitch_at is None else float(pitch_at(time))
+
+
+def _pitched(yaw: float, pitch: float) -> np.ndarray:
+    """``R_z(yaw) R_y(pitch)``."""
+    rotation = yaw_rotation(yaw)
+    if pitch != 0.0:
+        c, s = math.cos(pitch), math.sin(pitch)
+        rotation = rotation @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return rotation
 
 
 class QpProblem:
@@ -307,6 +347,7 @@ class WholeBodyQp(WholeBodyController):
         self.last_iterations = 0
         self.last_forces: dict[str, np.ndarray] = {}
         self.last_accelerations = np.zeros(self.nv)
+        self._initial_orientation = np.eye(3)
 
     # ------------------------------------------------------------------ layer
 
@@ -318,7 +359,9 @@ class WholeBodyQp(WholeBodyController):
             raise ConfigError("the whole_body_qp controller needs a full-body state (qpos)", path="sim")
         q, _ = self.robot.mujoco_to_pinocchio(initial_state.qpos, initial_state.qvel)
         terms = self.terms_builder.compute(q, np.zeros(self.nv))
-        self.base_task.reference = yaw_only(terms.base_rotation)
+        self._initial_orientation = yaw_only(terms.base_rotation)
+        self.base_task.reference = self._initial_orientation
+        self.base_task.angular_velocity = np.zeros(3)
 
     def step(
         self, state: RobotState, plan: PlannerOutput, mpc: MpcSolution, *, tick: int, time: float
@@ -389,6 +432,14 @@ class WholeBodyQp(WholeBodyController):
         knot_forces = {name: forces[knot] for name, forces in mpc.corner_forces.items()}
         self.force_task.targets = self._force_targets(knot_forces, qp.layout)
         self.momentum_task.desired = self._momentum_rate(terms, mpc, knot_forces, time=time)
+        heading = heading_reference(plan, time)
+        if heading is None:  # e.g. the stand planner: keep the initial heading
+            self.base_task.reference = self._initial_orientation
+            self.base_task.angular_velocity = np.zeros(3)
+        else:
+            yaw, yaw_rate = heading
+            self.base_task.reference = _pitched(yaw, pitch_reference(plan, time))
+            self.base_task.angular_velocity = np.array([0.0, 0.0, yaw_rate])
         trajectories = plan.swing_trajectories or {}
         self.swing_task.targets = {
             name: trajectories[name](time)

@@ -218,16 +218,22 @@ class MomentumTask(AccelerationTask):
 
 
 class BaseOrientationTask(AccelerationTask):
-    """Base angular acceleration (world) towards ``Kp log(R_ref Rᵀ) − Kd ω``."""
+    """Base angular acceleration (world) towards ``Kp log(R_ref Rᵀ) + Kd (ω_ref − ω)``.
+
+    ``reference`` (3, 3) and ``angular_velocity`` ω_ref (3,) [rad/s], world
+    axes, are set by the controller (upright at the plan's heading and yaw
+    rate, or the initial heading when the plan has none).
+    """
 
     def __init__(self, *, weight: float, kp: float, kd: float) -> None:
         super().__init__(weight=weight)
         self.kp, self.kd = kp, kd
         self.reference = np.eye(3)
+        self.angular_velocity = np.zeros(3)
 
     def residual(self, terms, layout):
         error = pin.log3(self.reference @ terms.base_rotation.T)
-        desired = self.kp * error - self.kd * terms.base_angular_velocity
+        desired = self.kp * error + self.kd * (self.angular_velocity - terms.base_angular_velocity)
         return terms.base_angular_jacobian, desired - terms.base_angular_drift, slice(0, layout.nv)
 
 

@@ -14,6 +14,12 @@ from layered_locomotion.config.robot import Vector3
 class StableMpcConfig(CentroidalMpcConfig):
     """The paper's reformulation of the centroidal MPC.
 
+    The defaults are the humanoid experiments' (Fig. 1). For the quadruped
+    (Aliengo, Table I) use ``k1 = (1, 1, 10)``, ``k2 = (1, 4, 10)``,
+    ``adaptation_gain = 10``, ``predict_with_estimate = True``; with the
+    defaults the payload estimate hardly moves within a trial
+    (docs/mpc.md, "Quadruped").
+
     Attributes:
         k1, k2: diagonal gains of the coordinates change and feedback [1/s].
         stability_knots: ``first`` enforces the stability constraints at the

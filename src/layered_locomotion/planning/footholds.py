@@ -1,0 +1,289 @@
+"""Foothold selection on known terrain: keep point feet off step edges.
+
+A foothold is *valid* when
+
+* the ground is level under the foot: within ``flat_radius`` of the foothold
+  (8 directions, at the full and half radius) the ground height differs from
+  the height at the foothold by at most ``level_tolerance``;
+* the leg clears the ground at touchdown: with the hip where the reference
+  puts it at touchdown, the leg is solved as two links (``thigh_length``,
+  ``calf_length``) in the vertical plane along the heading, knee pointing
+  backwards (Aliengo, most quadrupeds); the foothold must be within reach and
+  ground higher than the foot's must stay ``leg_clearance`` below the calf
+  and the thigh (the foot's own level ``LINK_MARGIN`` below them). This keeps a foot that steps down off a ledge far enough from the
+  ledge for its shin not to touch the edge (the further the foot reaches
+  ahead of its hip, the flatter the shin, the further it must be).
+
+An invalid nominal foothold is moved along the heading (then sideways) to the
+nearest valid point at most ``max_shift`` away, preferring the shift chosen at
+the previous planner call for the same touchdown, so the foothold does not jump
+from one side of an edge to the other as the nominal point slides across it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from layered_locomotion.terrain import TerrainHeight
+
+LEG_HALF_WIDTH = 0.02
+"""Half width [m] of a leg's links plus a margin, for the ground tests beside them."""
+
+LINK_MARGIN = 0.01
+"""Least height [m] of a leg's links above the level the foot stands on."""
+
+_DIRECTIONS = np.array([[math.cos(a), math.sin(a)] for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False)])
+_RING = np.concatenate([_DIRECTIONS, 0.5 * _DIRECTIONS])  # level test: 8 directions, full and half radius
+_CALF_SAMPLES = np.linspace(0.15, 1.0, 10)  # from just above the foot (which touches) to the knee
+_THIGH_SAMPLES = np.linspace(0.0, 1.0, 10)
+_CHUNK = 8  # candidate footholds tested per vectorised call
+
+
+class GroundHeights:
+    """Vectorised :class:`TerrainHeight`: heights at many points at once
+    (level boxes with numpy; a terrain with pitched boxes point by point)."""
+
+    def __init__(self, terrain: TerrainHeight) -> None:
+        self.terrain = terrain
+        boxes = terrain.boxes
+        self.level_only = all(pitch == 0.0 for _, _, pitch in boxes)
+        if boxes and self.level_only:
+            self.lower = np.array([c[:2] - h[:2] for c, h, _ in boxes])
+            self.upper = np.array([c[:2] + h[:2] for c, h, _ in boxes])
+            self.top = np.array([c[2] + h[2] for c, h, _ in boxes])
+
+    def __call__(self, x, y) -> np.ndarray:
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if not self.terrain.boxes:
+            return np.zeros(np.broadcast(x, y).shape)
+        if not self.level_only:
+            return np.vectorize(lambda a, b: self.terrain(float(a), float(b)))(x, y)
+        px, py = x[..., None], y[..., None]
+        inside = (np.abs(px - 0.5 * (self.lower[:, 0] + self.upper[:, 0])) <= 0.5 * (self.upper[:, 0] - self.lower[:, 0])) & (
+            np.abs(py - 0.5 * (self.lower[:, 1] + self.upper[:, 1])) <= 0.5 * (self.upper[:, 1] - self.lower[:, 1])
+        )
+        return np.max(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)
+
+
+class FootholdSelector:
+    """See the module docstring.
+
+    Args:
+        terrain: ground heights known to the planner.
+        flat_radius, level_tolerance, thigh_length, calf_length, leg_clearance,
+        max_shift, max_side_shift, step: [m] (a zero leg length disables the
+            leg test, ``max_shift = 0`` the adjustment; ``max_side_shift``
+            ``None``: ``flat_radius``).
+    """
+
+    def __init__(
+        self,
+        terrain: TerrainHeight,
+        *,
+        flat_radius: float,
+        level_tolerance: float,
+        thigh_length: float,
+        calf_length: float,
+        leg_clearance: float,
+        max_shift: float,
+        max_side_shift: float | None = None,
+        step: float = 0.01,
+    ) -> None:
+        self.terrain = terrain
+        self.heights = GroundHeights(terrain)
+        self.flat_radius, self.level_tolerance = flat_radius, level_tolerance
+        self.thigh_length, self.calf_length, self.leg_clearance = thigh_length, calf_length, leg_clearance
+        self.max_shift, self.step = max_shift, step
+        self.enabled = bool(terrain.boxes) and max_shift > 0
+        self._levels: dict[tuple[str, int], float] = {}
+        self._choices: dict[tuple[str, int], np.ndarray] = {}
+        def offsets(largest: float) -> np.ndarray:  # ±step, ±2 step, ... up to largest, nearest first
+            steps = np.arange(self.step, largest + 1e-9, self.step)
+            return np.ravel(np.column_stack([steps, -steps]))[:, None]
+
+        self._offsets = offsets(max_shift)
+        self._side_offsets = offsets(min(max_shift, flat_radius if max_side_shift is None else max_side_shift))
+
+    def level(self, xy: np.ndarray) -> bool:
+        """The ground is level within ``flat_radius`` of ``xy``."""
+        x, y = float(xy[0]), float(xy[1])
+        ring = _RING * self.flat_radius
+        heights = self.heights(x + ring[:, 0], y + ring[:, 1])
+        return bool(np.all(np.abs(heights - self.terrain(x, y)) <= self.level_tolerance))
+
+    def knee(self, foot: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray | None:
+        """Knee position [m] of a leg from ``hip`` to ``foot`` in the vertical
+        plane along ``heading`` through the foot, knee backwards; ``None`` when
+        out of reach. Lengths 0 disable the test (returns the foot)."""
+        calf, thigh = self.calf_length, self.thigh_length
+        if calf <= 0 or thigh <= 0:
+            return np.asarray(foot, float)
+        forward = np.array([math.cos(heading), math.sin(heading)])
+        du = float((np.asarray(hip[:2]) - np.asarray(foot[:2])) @ forward)
+        dw = float(hip[2] - foot[2])
+        length = math.hypot(du, dw)
+        if length >= calf + thigh or length <= abs(calf - thigh) or length == 0.0:
+            return None
+        eu, ew = du / length, dw / length
+        along = (calf**2 - thigh**2 + length**2) / (2 * length)
+        off = math.sqrt(max(calf**2 - along**2, 0.0))
+        ku, kw = along * eu - off * ew, along * ew + off * eu  # rotated +90°: behind the foot-hip line
+        return np.array([foot[0] + ku * forward[0], foot[1] + ku * forward[1], foot[2] + kw])
+
+    def leg_clear(self, foot: np.ndarray, hip: np.ndarray, heading: float) -> bool:
+        """The two-link leg reaches ``foot`` (the contact point) from ``hip``
+        with its calf and thigh clear of the ground (see :meth:`valid_many`)."""
+        foot = np.asarray(foot, float)
+        ground = np.array([self.terrain(float(foot[0]), float(foot[1]))])
+        return bool(self._legs_clear(foot[None], ground, np.asarray(hip, float), heading)[0])
+
+    def _legs_clear(self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray:
+        """(n,) booleans: each leg from ``hip`` to ``feet`` (n, 3) (standing on
+        ``ground`` (n,)) is within reach, and its calf and thigh (and their
+        sides) stay ``leg_clearance`` above ground higher than the foot's, and
+        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot)."""
+        calf, thigh = self.calf_length, self.thigh_length
+        if calf <= 0 or thigh <= 0:
+            return np.ones(len(feet), bool)
+        forward = np.array([math.cos(heading), math.sin(heading)])
+        du = (hip[:2] - feet[:, :2]) @ forward
+        dw = hip[2] - feet[:, 2]
+        length = np.hypot(du, dw)
+        reach = (length < calf + thigh) & (length > abs(calf - thigh))
+        length = np.where(reach, length, 1.0)
+        eu, ew = du / length, dw / length
+        along = (calf**2 - thigh**2 + length**2) / (2 * length)
+        off = np.sqrt(np.maximum(calf**2 - along**2, 0.0))
+        ku, kw = along * eu - off * ew, along * ew + off * eu  # rotated +90°: behind the foot-hip line
+        knees = np.column_stack([feet[:, 0] + ku * forward[0], feet[:, 1] + ku * forward[1], feet[:, 2] + kw])
+        points = np.concatenate(
+            [
+                feet[:, None] + _CALF_SAMPLES[None, :, None] * (knees - feet)[:, None],
+                knees[:, None] + _THIGH_SAMPLES[None, :, None] * (hip - knees)[:, None],
+            ],
+            axis=1,
+        )  # (n, samples, 3)
+        side = LEG_HALF_WIDTH * np.array([-forward[1], forward[0]])
+        offsets = np.array([[0.0, 0.0], side, -side])
+        heights = self.heights(points[..., 0, None] + offsets[:, 0], points[..., 1, None] + offsets[:, 1])
+        higher = heights > ground[:, None, None] + self.level_tolerance
+        margin = np.where(higher, self.leg_clearance, LINK_MARGIN)
+        clear = np.all(heights + margin <= points[..., 2, None], axis=(1, 2))
+        return reach & clear
+
+    def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
+        """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip``."""
+        if not self.level(foot):
+            return False
+        return hip is None or self.leg_clear(foot, hip, heading)
+
+    def valid_many(self, xy: np.ndarray, *, foot_height: float, hip: np.ndarray | None, heading: float) -> np.ndarray:
+        """:meth:`valid` for the footholds at ``xy`` (n, 2), contact points at
+        ``foot_height`` above the ground: (n,) booleans, vectorised."""
+        xy = np.atleast_2d(np.asarray(xy, float))
+        ground = self.heights(xy[:, 0], xy[:, 1])
+        ring = _RING * self.flat_radius
+        around = self.heights(xy[:, 0, None] + ring[:, 0], xy[:, 1, None] + ring[:, 1])
+        ok = np.all(np.abs(around - ground[:, None]) <= self.level_tolerance, axis=1)
+        if hip is None:
+            return ok
+        feet = np.column_stack([xy, ground + foot_height])
+        return ok & self._legs_clear(feet, ground, np.asarray(hip, float), heading)
+
+    def select(
+        self,
+        name: str,
+        touchdown: float,
+        nominal: np.ndarray,
+        heading: float,
+        *,
+        foot_height: float,
+        hip: np.ndarray | None = None,
+        latch: bool = False,
+    ) -> np.ndarray:
+        """The foothold (x, y) [m] for ``name``'s stance starting at ``touchdown``:
+        ``nominal`` if valid, else the valid point nearest to it along the
+        heading (at most ``max_shift``), then sideways (``max_side_shift``); if none, the nearest
+        point on level ground (the leg test dropped); else ``nominal``.
+
+        With ``latch`` (the foot is swinging towards this foothold) the first
+        choice's ground height is remembered and later calls for the same
+        touchdown keep the foothold on that level while a valid point exists
+        there (if none is valid there, the last choice stays): the target of a
+        swing never flips to the other side of an edge.
+
+        Args:
+            nominal: the heuristic's foothold (x, y used) [m].
+            heading: the body's heading at the foothold [rad].
+            foot_height: the contact point's height above the ground [m].
+            hip: the hip's position at touchdown [m] (``None``: no leg test).
+        """
+        nominal = np.asarray(nominal, float)[:2]
+        if not self.enabled:
+            return nominal
+        key = (name, int(round(touchdown * 1e6)))
+        level = self._levels.get(key)
+
+        def first_valid(candidates: np.ndarray) -> np.ndarray | None:
+            for begin in range(0, len(candidates), _CHUNK):  # nearest first, a few at a time
+                chunk = candidates[begin : begin + _CHUNK]
+                ok = self.valid_many(chunk, foot_height=foot_height, hip=hip, heading=heading)
+                if level is not None:
+                    ok &= np.abs(self.heights(chunk[:, 0], chunk[:, 1]) - level) <= self.level_tolerance
+                index = np.flatnonzero(ok)
+                if index.size:
+                    return chunk[index[0]]
+            return None
+
+        along = np.array([math.cos(heading), math.sin(heading)])
+        across = np.array([-along[1], along[0]])
+        candidates = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
+        choice = None
+        for group in candidates:
+            choice = first_valid(group)
+            if choice is not None:
+                break
+        if choice is None:
+            previous = self._choices.get(key)
+            if previous is not None:
+                # Nothing valid on the latched level: keep the last choice for
+                # this swing rather than switching level mid-swing.
+                choice = previous
+            else:
+                # No foothold the leg reaches cleanly: at least level ground.
+                hip = None
+                for group in candidates:
+                    choice = first_valid(group)
+                    if choice is not None:
+                        break
+        if choice is None:
+            choice = nominal
+        if latch:
+            if len(self._levels) > 256:
+                self._levels.clear()
+                self._choices.clear()
+            self._levels.setdefault(key, self.terrain(float(choice[0]), float(choice[1])))
+            self._choices[key] = choice
+        return choice
+
+    def path_height(
+        self, start: np.ndarray, end: np.ndarray, heading: float, *, behind: float = 0.0, samples: int = 16
+    ) -> tuple[float, float]:
+        """Highest and lowest ground [m] under a swing: on the straight segment
+        between two points (x, y used) and on the same segment moved back along
+        ``heading`` by up to ``behind`` [m] (where the shin of a leg with its
+        knee backwards passes), widened by the leg's half width."""
+        back = -np.array([math.cos(heading), math.sin(heading)])
+        side = LEG_HALF_WIDTH * np.array([back[1], -back[0]])
+        s = np.linspace(0.0, 1.0, samples)
+        xs = start[0] + s * (end[0] - start[0])
+        ys = start[1] + s * (end[1] - start[1])
+        shifts = np.linspace(0.0, behind, 5) if behind > 0 else np.zeros(1)
+        offsets = np.array([[0.0, 0.0], side, -side])
+        # (samples, shifts, offsets) grid of points
+        gx = xs[:, None, None] + shifts[None, :, None] * back[0] + offsets[None, None, :, 0]
+        gy = ys[:, None, None] + shifts[None, :, None] * back[1] + offsets[None, None, :, 1]
+        heights = self.heights(gx, gy)
+        return float(heights.max()), float(heights.min())

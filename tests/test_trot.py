@@ -1,0 +1,134 @@
+"""Aliengo trotting: a short closed loop on flat ground, and the commanded
+heading reaching the whole-body controller's base-orientation task."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from layered_locomotion.config.stack import load_config
+from layered_locomotion.messages import MpcSolution, SolverStats
+from layered_locomotion.rotations import yaw_of
+from layered_locomotion.scheduler.loop import build_layer, build_stack
+
+pytestmark = pytest.mark.usefixtures("repo_cwd")
+
+FLAT = "configs/aliengo_trot_flat.yaml"
+
+
+def test_short_flat_trot_stays_up_and_moves_at_the_commanded_speed():
+    config = load_config(FLAT, overrides=["schedule.duration_s=3.0", "mpc.kind=stable", "mpc.solver=sqp_rti"])
+    result = build_stack(config).run()
+    assert result.success and not result.fell, result.error
+    time, com = result.log["time"], result.log["com"]
+    walking = time >= config.planner.start_time + 1.0  # after the first cycles
+    span = time[walking][-1] - time[walking][0]
+    speed = (com[walking][-1, 0] - com[walking][0, 0]) / span
+    assert speed == pytest.approx(config.planner.forward_speed, rel=0.25)
+    assert abs(com[-1, 1]) < 0.1  # no sideways drift
+    reference = result.log["com_reference"]
+    assert np.nanmean(np.abs(com[:, 2] - reference[:, 2])) < 0.01  # CoM height tracked
+    assert result.fallbacks["wbc"] == 0
+
+
+def _still_mpc(state, corners, *, tick: int, horizon: int = 10) -> MpcSolution:
+    """An MPC 'solution' holding the robot's weight still, spread over all corners."""
+    count = sum(len(c) for c in corners.values())
+    force = np.array([0.0, 0.0, 9.81 * state.mass / count])
+    com = state.centroidal.com_position
+    return MpcSolution(
+        tick=tick,
+        knot_dt=0.05,
+        corner_forces={k: np.tile(force, (horizon, len(c), 1)) for k, c in corners.items()},
+        contact_positions={k: np.tile(state.contact_positions[k], (horizon + 1, 1)) for k in corners},
+        footholds=dict(state.contact_positions),
+        com_position=np.tile(com, (horizon + 1, 1)),
+        com_velocity=np.zeros((horizon + 1, 3)),
+        angular_momentum=np.zeros((horizon + 1, 3)),
+        stats=SolverStats(True, "fake", 0, 0.0),
+    )
+
+
+@pytest.mark.parametrize("yaw_rate", [0.2, -0.2])
+def test_commanded_heading_reaches_the_base_orientation_task(yaw_rate):
+    config = load_config(FLAT, overrides=[f"planner.yaw_rate={yaw_rate}"])
+    rng = np.random.default_rng(0)
+    sim, planner, wbc = (build_layer(config, layer, rng=rng) for layer in ("sim", "planner", "wbc"))
+    state = sim.reset()
+    planner.reset(initial_state=state)
+    wbc.reset(initial_state=state)
+    start = config.planner.start_time
+    for time in (0.0, start + 1.5, start + 7.0):
+        tick = int(round(time * 1000))
+        plan = planner.step(state, tick=tick, time=time)
+        expected = yaw_rate * max(time - start, 0.0)
+        # The plan carries the heading ...
+        assert plan.com_trajectory.heading_at(time) == pytest.approx(expected)
+        # ... and the WBC's orientation target follows it, at later WBC ticks too.
+        for offset in (0.0, 0.015):
+            wbc.step(state, plan, _still_mpc(state, wbc.robot.corners(), tick=tick), tick=tick, time=time + offset)
+            heading = yaw_rate * max(time + offset - start, 0.0)
+            reference = wbc.base_task.reference
+            assert math.remainder(yaw_of(reference) - heading, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+            assert np.allclose(reference[:, 2], [0.0, 0.0, 1.0])  # upright
+            rate = yaw_rate if time + offset >= start else 0.0
+            np.testing.assert_allclose(wbc.base_task.angular_velocity, [0.0, 0.0, rate])
+    assert wbc.fallback_count == 0
+
+
+def test_base_orientation_task_targets_the_reference_rate():
+    from layered_locomotion.wbc.qp_tasks import BaseOrientationTask, VariableLayout
+
+    config = load_config(FLAT)
+    sim, wbc = (build_layer(config, layer, rng=np.random.default_rng(0)) for layer in ("sim", "wbc"))
+    state = sim.reset()
+    q, v = wbc.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
+    terms = wbc.terms_builder.compute(q, v)
+    task = BaseOrientationTask(weight=1.0, kp=0.0, kd=20.0)
+    task.reference = terms.base_rotation
+    layout = VariableLayout(nv=wbc.nv, stance=(), corner_counts=())
+    _, still, _ = task.residual(terms, layout)
+    task.angular_velocity = np.array([0.0, 0.0, 0.2])
+    _, turning, _ = task.residual(terms, layout)
+    np.testing.assert_allclose(turning - still, [0.0, 0.0, 20.0 * 0.2])
+
+
+class _Pitched:
+    """A CoM trajectory with a heading and a pitch (as the gait planner's on stairs)."""
+
+    def __init__(self, trajectory, pitch: float) -> None:
+        self.trajectory, self.pitch = trajectory, pitch
+
+    def sample(self, times):
+        return self.trajectory.sample(times)
+
+    def heading_at(self, time):
+        return self.trajectory.heading_at(time)
+
+    def yaw_rate_at(self, time):
+        return self.trajectory.yaw_rate_at(time)
+
+    def pitch_at(self, time):
+        return self.pitch
+
+
+def test_planned_pitch_reaches_the_base_orientation_task():
+    from dataclasses import replace
+
+    config = load_config(FLAT, overrides=["planner.yaw_rate=0.2"])
+    rng = np.random.default_rng(0)
+    sim, planner, wbc = (build_layer(config, layer, rng=rng) for layer in ("sim", "planner", "wbc"))
+    state = sim.reset()
+    planner.reset(initial_state=state)
+    wbc.reset(initial_state=state)
+    plan = planner.step(state, tick=2000, time=2.0)
+    assert plan.com_trajectory.pitch_at(2.0) == 0.0  # flat ground: level
+    tilted = replace(plan, com_trajectory=_Pitched(plan.com_trajectory, 0.15))
+    wbc.step(state, tilted, _still_mpc(state, wbc.robot.corners(), tick=2000), tick=2000, time=2.0)
+    reference = wbc.base_task.reference
+    yaw = 0.2 * 1.5
+    assert math.remainder(yaw_of(reference) - yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    forward = reference[:, 0]  # the body's x axis: along the heading, tilted nose down by the pitch
+    np.testing.assert_allclose(forward, [math.cos(yaw) * math.cos(0.15), math.sin(yaw) * math.cos(0.15), -math.sin(0.15)])
