@@ -3,21 +3,13 @@
 # carrying a 10 kg payload the controllers do not know about:
 # gait planner -> stable centroidal MPC -> whole-body QP -> MuJoCo.
 #
-#   layered-locomotion run configs/aliengo_trot.yaml --out runs/trot
+#   layered-locomotion run configs/aliengo_trot.yaml --out runs/trot [--video runs/trot/trot.mp4]
 #
-# Every MPC setting here is shared by both variants: `--set mpc.kind=nominal`
-# runs the nominal MPC with the same weights, horizon and solver. The Table I
-# campaign builds its trials from this file (overriding mpc.kind,
-# planner.forward_speed / yaw_rate, scenario.payload / terrain and
-# schedule.duration_s). The stable MPC's own options cannot be written here
-# without breaking `mpc.kind=nominal` (the nominal config rejects them), so the
-# stable MPC runs with its defaults (the humanoid's) unless they are given; its
-# quadruped values (docs/mpc.md, "Quadruped") cut the CoM-height error under a
-# payload about threefold:
-#   layered-locomotion run configs/aliengo_trot.yaml --set mpc.k1=[1,1,10] --set mpc.k2=[1,4,10] \
-#       --set mpc.adaptation_gain=10 --set mpc.predict_with_estimate=true
-#   layered-locomotion experiment table1 ... --set-stable mpc.k1=[1,1,10] --set-stable mpc.k2=[1,4,10] \
-#       --set-stable mpc.adaptation_gain=10 --set-stable mpc.predict_with_estimate=true
+# The stable MPC runs with the paper's quadruped gains (k1, k2) and a fast
+# payload estimate; those options exist only for `kind: stable`. To compare
+# with the nominal MPC on the same stack use the variant-neutral
+# configs/aliengo_table1.yaml (same settings without the stable-only options):
+#   layered-locomotion run configs/aliengo_table1.yaml --set mpc.kind=nominal
 name: aliengo_trot
 robot: {kind: model, name: aliengo}
 schedule:
@@ -37,6 +29,10 @@ planner:
   path_gain: 1.0     # the CoM reference returns sideways to the commanded path at 1/s
 mpc:
   kind: stable
+  k1: [1.0, 1.0, 10.0]        # the paper's quadruped gains (DESIGN §3)
+  k2: [1.0, 4.0, 10.0]
+  adaptation_gain: 10.0       # θ̂ reaches the payload's weight within a few seconds
+  predict_with_estimate: true # the prediction includes θ̂
   # Real-time iteration (one SQP step per call, PIQP QPs): 5-9 ms per solve here.
   solver: sqp_rti
   horizon_knots: 10
