@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from layered_locomotion.config.stack import load_config
-from layered_locomotion.messages import MpcSolution, SolverStats
+from layered_locomotion.messages import MpcSolution
 from layered_locomotion.rotations import yaw_of
 from layered_locomotion.scheduler.loop import build_layer, build_stack
+from layered_locomotion.testing.fakes import constant_mpc
 
 pytestmark = pytest.mark.usefixtures("repo_cwd")
 
@@ -33,22 +34,10 @@ def test_short_flat_trot_stays_up_and_moves_at_the_commanded_speed():
     assert result.fallbacks["wbc"] == 0
 
 
-def _still_mpc(state, corners, *, tick: int, horizon: int = 10) -> MpcSolution:
+def _still_mpc(state, corners, *, tick: int) -> MpcSolution:
     """An MPC 'solution' holding the robot's weight still, spread over all corners."""
     count = sum(len(c) for c in corners.values())
-    force = np.array([0.0, 0.0, 9.81 * state.mass / count])
-    com = state.centroidal.com_position
-    return MpcSolution(
-        tick=tick,
-        knot_dt=0.05,
-        corner_forces={k: np.tile(force, (horizon, len(c), 1)) for k, c in corners.items()},
-        contact_positions={k: np.tile(state.contact_positions[k], (horizon + 1, 1)) for k in corners},
-        footholds=dict(state.contact_positions),
-        com_position=np.tile(com, (horizon + 1, 1)),
-        com_velocity=np.zeros((horizon + 1, 3)),
-        angular_momentum=np.zeros((horizon + 1, 3)),
-        stats=SolverStats(True, "fake", 0, 0.0),
-    )
+    return constant_mpc(state, corners, tick=tick, force_per_corner=np.array([0.0, 0.0, 9.81 * state.mass / count]))
 
 
 @pytest.mark.parametrize("yaw_rate", [0.2, -0.2])

@@ -13,25 +13,10 @@ from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
 
 from layered_locomotion.centroidal.friction import cone_violation
 from layered_locomotion.exceptions import ConfigError
-from layered_locomotion.messages import MpcSolution, SolverStats
+
+from layered_locomotion.testing.fakes import constant_mpc
 
 pytestmark = pytest.mark.usefixtures("repo_cwd")
-
-
-def constant_mpc(state, corners, *, tick: int, force_per_corner, horizon: int = 10) -> MpcSolution:
-    """An MPC 'solution' asking the same corner force everywhere, CoM kept still."""
-    com = state.centroidal.com_position
-    return MpcSolution(
-        tick=tick,
-        knot_dt=0.05,
-        corner_forces={k: np.tile(force_per_corner, (horizon, len(c), 1)) for k, c in corners.items()},
-        contact_positions={k: np.tile(state.contact_positions[k], (horizon + 1, 1)) for k in corners},
-        footholds=dict(state.contact_positions),
-        com_position=np.tile(com, (horizon + 1, 1)),
-        com_velocity=np.zeros((horizon + 1, 3)),
-        angular_momentum=np.zeros((horizon + 1, 3)),
-        stats=SolverStats(True, "fake", 0, 0.0),
-    )
 
 
 def layers(robot: str = "aliengo", **wbc_options):

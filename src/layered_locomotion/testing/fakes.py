@@ -133,3 +133,20 @@ class FakeSim(SimulationBackend):
         self.log.seen.append(("sim", tick, command.tick))
         self.commands.append(command)
         return still_state(tick + self.period_ticks, self.base_dt)
+
+
+def constant_mpc(state, corners, *, tick: int, force_per_corner, horizon: int = 10) -> MpcSolution:
+    """An MPC 'solution' asking ``force_per_corner`` [N] at every corner of
+    ``corners`` (contact name -> corners) at every knot, the CoM kept still."""
+    com = state.centroidal.com_position
+    return MpcSolution(
+        tick=tick,
+        knot_dt=0.05,
+        corner_forces={k: np.tile(force_per_corner, (horizon, len(c), 1)) for k, c in corners.items()},
+        contact_positions={k: np.tile(state.contact_positions[k], (horizon + 1, 1)) for k in corners},
+        footholds=dict(state.contact_positions),
+        com_position=np.tile(com, (horizon + 1, 1)),
+        com_velocity=np.zeros((horizon + 1, 3)),
+        angular_momentum=np.zeros((horizon + 1, 3)),
+        stats=SolverStats(True, "fake", 0, 0.0),
+    )
