@@ -244,10 +244,9 @@ class SqpSolver:
         return float(np.sum(below) + np.sum(above)), float(max(np.max(below, initial=0.0), np.max(above, initial=0.0)))
 
     def _violation(self, x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+        """Cost and largest constraint violation at ``x``."""
         f, g = self._cost_constraints(x, p)
-        g = np.asarray(g).ravel()
-        violation = float(max(np.max(self.lbg - g, initial=0.0), np.max(g - self.ubg, initial=0.0)))
-        return float(f), violation
+        return float(f), self._excess(np.asarray(g).ravel())[1]
 
 
 class ConicQp:
