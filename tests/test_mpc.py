@@ -98,11 +98,11 @@ def test_real_solver_failure_returns_shifted_previous_solution(walking):
     mpc = build("nominal")
     mpc.reset(initial_state=state)
     good = mpc.step(state, plan, tick=state.tick, time=time)
-    # A corrupted measurement (NaN angular momentum): IPOPT reports an invalid number.
+    # A corrupted measurement (NaN angular momentum) is refused before the solver runs.
     bad_state = replace(state, centroidal=glitched(state.centroidal), tick=state.tick + 100, time=time + 0.1)
     fallback = mpc.step(bad_state, plan, tick=bad_state.tick, time=bad_state.time)
     assert fallback.fallback and not fallback.stats.success
-    assert "Invalid_Number" in fallback.stats.status
+    assert fallback.stats.status == "non_finite_parameters"
     assert mpc.fallback_count == 1
     np.testing.assert_array_equal(fallback.corner_forces["right_foot"][0], good.corner_forces["right_foot"][1])
     np.testing.assert_array_equal(fallback.com_position[:-1], good.com_position[1:])

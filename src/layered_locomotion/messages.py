@@ -281,11 +281,20 @@ class SolverStats:
     """How one solve went.
 
     Attributes:
-        success: the solver reported success.
-        status: the solver's return status.
+        success: the solve converged: the solver reports convergence *and*
+            every constraint holds to ``tolerance``. A real-time iteration
+            that stops at its iteration budget is not a success (status
+            ``iteration_budget``), even when its iterate is applied.
+        status: the solver's return status (``converged``,
+            ``iteration_budget``, IPOPT's ``Solve_Succeeded``, a failure...).
         iterations: iterations used.
         solve_time_s: wall-clock time of the solve [s] (logged only, never fed back).
-        cost: optimal cost.
+        cost: cost at the returned point.
+        violations: constraint family -> largest violation at the returned
+            point, in problem units (m, m/s, per unit mass; e.g.
+            ``dynamics``, ``friction_cone``, ``contact_box``,
+            ``lyapunov_decrease``, ``angular_momentum``).
+        tolerance: the feasibility tolerance ``success`` was judged with.
     """
 
     success: bool
@@ -293,6 +302,13 @@ class SolverStats:
     iterations: int
     solve_time_s: float
     cost: float = float("nan")
+    violations: Mapping[str, float] = field(default_factory=dict)
+    tolerance: float = float("nan")
+
+    @property
+    def max_violation(self) -> float:
+        """Largest violation over all families (0 when none is reported)."""
+        return max(self.violations.values(), default=0.0)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import numpy as np
 
 from layered_locomotion.centroidal.mpc_config import CentroidalMpcConfig
 from layered_locomotion.centroidal.nlp import CompiledNlp, NlpBuilder, NlpResult
-from layered_locomotion.centroidal.ocp import GRAVITY_NORM, CentroidalOcp, OcpContact, OcpWeights
+from layered_locomotion.centroidal.ocp import GRAVITY_NORM, CentroidalOcp, OcpContact, OcpWeights, contact_schedule
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import robot_corners
 from layered_locomotion.interfaces.mpc import CentroidalMpc
@@ -44,8 +44,9 @@ class OcpMpc(CentroidalMpc):
         self.contacts = robot_contacts(context.robot)
         builder = NlpBuilder()
         weights = config.weights
-        self.ocp = CentroidalOcp(
+        self.ocp = config.ocp_class()(
             builder,
+            **config.ocp_options(),
             contacts=self.contacts,
             horizon=self.horizon,
             knot_dt=self.knot_dt,
@@ -70,6 +71,7 @@ class OcpMpc(CentroidalMpc):
             name=self.problem_name,
             sqp=config.sqp_settings() if sqp else None,
             state_blocks=("com", "vel", "angmom", "position") if sqp else (),
+            feasibility_tolerance=config.feasibility_tolerance,
         )
         self._last_result: NlpResult | None = None
         self._last_result_time = 0.0
@@ -119,17 +121,11 @@ class OcpMpc(CentroidalMpc):
         n_active = sum(active.values())[: self.horizon]
         for contact in self.contacts:
             name = contact.name
-            phases = [contact_plan.current_or_next_phase(name, t) for t in times]
-            values[f"position0/{name}"] = state.contact_positions[name]
-            values[f"nominal/{name}"] = np.array([p.position for p in phases]).T
-            values[f"rotation/{name}"] = np.array([p.rotation.ravel(order="F") for p in phases]).T
-            values[f"active/{name}"] = active[name][None, :]
-            current = contact_plan.active_phase(name, time)
-            values[f"landed/{name}"] = np.array(
-                [[float(a > 0.5 and p is not current) for a, p in zip(active[name], phases)]]
-            )
             share = np.divide(active[name][: self.horizon], n_active, out=np.zeros(self.horizon), where=n_active > 0)
-            values[f"weight_share/{name}"] = share[None, :]
+            schedule = contact_schedule(
+                contact_plan, name, times, time=time, active=active[name], position0=state.contact_positions[name], weight_share=share
+            )
+            values.update(self.ocp.contact_values(name, schedule))
         return values, reference
 
     def initial_guess(self, parameters: dict[str, np.ndarray], *, time: float) -> np.ndarray:
@@ -139,22 +135,17 @@ class OcpMpc(CentroidalMpc):
             shift = whole_knots(elapsed, self.knot_dt)
             guess = {name: shift_knots(value, shift, axis=1) for name, value in self._last_result.values.items()}
         else:
-            guess = {
-                "com": parameters["com_ref"],
-                "vel": np.zeros((3, self.horizon + 1)),
-                "angmom": np.zeros((3, self.horizon + 1)),
-            }
+            guess = self.ocp.initial_guess(parameters)
             for contact in self.contacts:
                 name = contact.name
-                guess[f"position/{name}"] = parameters[f"nominal/{name}"]
                 share = parameters[f"weight_share/{name}"][0]
                 for j in range(len(contact.corners)):
                     force = np.zeros((3, self.horizon))
                     force[2] = GRAVITY_NORM * share / len(contact.corners)
                     guess[f"force/{name}/{j}"] = force
-        # Anchor the states we know exactly.
-        guess["com"] = np.array(guess["com"], copy=True)
-        guess["com"][:, 0] = parameters["com0"]
+        if "com" in self.nlp.variables:  # anchor the states we know exactly
+            guess["com"] = np.array(guess["com"], copy=True)
+            guess["com"][:, 0] = parameters["com0"]
         return self.nlp.pack_variables(guess)
 
     def solve(self, state: RobotState, plan: PlannerOutput, *, tick: int, time: float) -> MpcSolution:

@@ -41,15 +41,24 @@ class SqpOptionsConfig(StrictModel):
     Attributes:
         max_iterations: SQP iterations per MPC call for ``solver: sqp``
             (``sqp_rti`` always does exactly one).
-        tolerance: ``sqp`` stops when the step ``‖dx‖∞`` and the largest
-            constraint violation are both below it (problem units: m, m/s,
-            m/s², per unit mass).
-        hessian: ``gauss_newton`` (the cost's Hessian; convex QPs) or
-            ``exact`` (Lagrangian Hessian; may be indefinite).
+        tolerance: ``sqp`` stops when the step ``‖dx‖∞`` is below it and
+            the largest constraint violation below ``mpc.feasibility_tolerance``
+            (problem units: m, m/s, m/s², per unit mass).
+        hessian: ``gauss_newton`` (the cost's Gauss-Newton Hessian; convex
+            QPs) or ``exact``: with the constraints' curvature as well. With
+            the sparse QP solvers that is the exact Lagrangian Hessian (may be
+            indefinite); with ``active_set`` it is the Gauss-Newton cost
+            Hessian plus the multiplier-weighted curvature of the nonlinear
+            rows, kept positive definite (``centroidal/dense_qp.py``). The
+            stable MPC's V̇ rows are bilinear: without their curvature the SQP
+            converges only linearly.
         regularization: ρ added to the Hessian's diagonal (proximal damping of
             the step; the solution is unchanged).
         qp_solver: ``piqp`` (default: PIQP called directly, persistent
-            factorisation; ``qp_options`` are PIQP settings), or a
+            factorisation; ``qp_options`` are PIQP settings), ``active_set``
+            (the package's dense dual active-set solver, warm-started: for
+            ``formulation: condensed``; ``qp_options``: ``feasibility_tolerance``,
+            ``max_iterations``, ``warm_start``), or a
             ``casadi.conic`` plugin: ``proxqp``, ``osqp``, ``hpipm`` (stage-wise Riccati on the layout
             detected from the problem; slow in the casadi 3.8.2 wheel),
             ``qpoases``, ``daqp``, ``qrqp``, ``highs``.
@@ -69,7 +78,7 @@ class SqpOptionsConfig(StrictModel):
     tolerance: PositiveFloat = 1e-6
     hessian: Literal["gauss_newton", "exact"] = "gauss_newton"
     regularization: NonNegativeFloat = 1e-6
-    qp_solver: Literal["piqp", "proxqp", "hpipm", "osqp", "qpoases", "daqp", "qrqp", "highs"] = "piqp"
+    qp_solver: Literal["piqp", "active_set", "proxqp", "hpipm", "osqp", "qpoases", "daqp", "qrqp", "highs"] = "piqp"
     qp_options: dict[str, Any] = Field(default_factory=dict)
     require_convergence: bool = False
     jit: bool = False
@@ -96,6 +105,16 @@ class CentroidalMpcConfig(LayerConfig):
             ``sqp``/``sqp_rti``, whose options are ``sqp``.
         sqp: options of ``sqp`` / ``sqp_rti``.
         warm_start: start each solve from the previous solution shifted.
+        formulation: ``knots`` (the published layout: states and contact
+            locations at every knot, dynamics as constraints) or
+            ``condensed`` (states eliminated, one location per future
+            placement: the same optimum with a third of the variables;
+            ``docs/solvers.md``).
+        max_placements: ``condensed`` only: future placements per contact the
+            horizon can hold.
+        feasibility_tolerance: largest constraint violation of a successful
+            solve, for every solver (m, m/s, per unit mass; the V̇ row in
+            its own units).
     """
 
     horizon_knots: PositiveInt = 12
@@ -108,6 +127,9 @@ class CentroidalMpcConfig(LayerConfig):
     solver_options: dict[str, Any] = Field(default_factory=dict)
     sqp: SqpOptionsConfig = Field(default_factory=SqpOptionsConfig)
     warm_start: bool = True
+    formulation: Literal["knots", "condensed"] = "knots"
+    max_placements: PositiveInt = 2
+    feasibility_tolerance: PositiveFloat = 1e-6
 
     @model_validator(mode="after")
     def _check_box(self) -> "CentroidalMpcConfig":
@@ -124,6 +146,20 @@ class CentroidalMpcConfig(LayerConfig):
         if self.solver == "sqp_rti" and "max_iterations" in self.sqp.model_fields_set and self.sqp.max_iterations != 1:
             raise ValueError("sqp.max_iterations applies to solver 'sqp'; 'sqp_rti' does one iteration per call")
         return self
+
+    def ocp_class(self):
+        """The transcription's OCP class (imports CasADi: build time only)."""
+        if self.formulation == "condensed":
+            from layered_locomotion.centroidal.ocp_condensed import CondensedOcp
+
+            return CondensedOcp
+        from layered_locomotion.centroidal.ocp_knots import KnotOcp
+
+        return KnotOcp
+
+    def ocp_options(self) -> dict[str, Any]:
+        """Transcription-specific keyword arguments of :meth:`ocp_class`."""
+        return {"max_placements": self.max_placements} if self.formulation == "condensed" else {}
 
     def sqp_settings(self):
         """Settings of :class:`~layered_locomotion.centroidal.sqp.SqpSolver`

@@ -1,11 +1,18 @@
-"""A small builder of parametric NLPs on CasADi, compiled once into an
-``nlpsol`` and solved many times with new parameters and warm starts."""
+"""A small builder of parametric NLPs on CasADi, compiled once into a solver
+(an ``nlpsol`` or the package's SQP) and solved many times with new
+parameters and warm starts.
+
+Every solve is checked the same way whatever the solver: the constraint
+residuals are evaluated at the returned point and reported per constraint
+family, and ``success`` means the solver converged *and* every row holds to
+the stated feasibility tolerance.
+"""
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, NamedTuple, Sequence
 
 import casadi
 import numpy as np
@@ -25,6 +32,32 @@ class _Block:
     shape: tuple[int, int]
 
 
+class LeastSquares(NamedTuple):
+    """The cost as ``Σ w r(x, p)² + other(x, p)``.
+
+    Attributes:
+        residual: (n_r,) residual expressions.
+        weights: (n_r,) non-negative weights.
+        other: the rest of the cost (general terms).
+    """
+
+    residual: casadi.SX
+    weights: np.ndarray
+    other: casadi.SX
+
+
+class QuadraticForm(NamedTuple):
+    """A constraint row's structure ``½ yᵀQy + (affine in x)``.
+
+    Attributes:
+        inner: ``y`` (SX column), best affine in the variables.
+        form: ``Q`` (symmetric, may be indefinite).
+    """
+
+    inner: casadi.SX
+    form: np.ndarray
+
+
 class NlpBuilder:
     """Collects named decision variables, parameters, constraints and a cost.
 
@@ -35,8 +68,11 @@ class NlpBuilder:
     def __init__(self) -> None:
         self._variables: list[_Block] = []
         self._parameters: list[_Block] = []
-        self._constraints: list[tuple[casadi.SX, np.ndarray, np.ndarray]] = []
+        self._constraints: list[tuple[casadi.SX, np.ndarray, np.ndarray, str, float]] = []
         self._cost: casadi.SX = casadi.SX(0)
+        self._residuals: list[tuple[casadi.SX, np.ndarray]] = []
+        self._outputs: dict[str, casadi.SX] = {}
+        self._forms: dict[int, QuadraticForm] = {}  # row -> its quadratic form
         self._n_x = 0
         self._n_p = 0
 
@@ -52,20 +88,64 @@ class NlpBuilder:
         self._n_p += rows * cols
         return symbol
 
-    def constrain(self, expression: casadi.SX, lower: Any = -np.inf, upper: Any = np.inf) -> None:
-        """Add ``lower <= expression <= upper`` (element-wise; bounds broadcast)."""
+    def constrain(
+        self,
+        expression: casadi.SX,
+        lower: Any = -np.inf,
+        upper: Any = np.inf,
+        *,
+        family: str = "other",
+        scale: float = 1.0,
+        quadratic_form: "QuadraticForm | None" = None,
+    ) -> None:
+        """Add ``lower <= expression <= upper`` (element-wise; bounds broadcast).
+
+        Args:
+            family: groups rows for the residuals reported per solve
+                (``SolverStats.violations``): ``dynamics``, ``friction_cone``,
+                ``contact_box``, ``lyapunov_decrease``, ``angular_momentum``,
+                ``slack_bounds``, or an extension's own name.
+            scale: the solver sees ``scale · expression`` (rows of order one
+                condition the QPs better); violations are reported unscaled.
+            quadratic_form: for a one-row constraint ``½ yᵀQy + a(x)`` with
+                ``a`` affine in ``x``: its structure, from which the SQP takes
+                the convex part of the row's curvature (``J_yᵀ Q₊ J_y``,
+                generalised Gauss-Newton) instead of the exact, indefinite one.
+        """
+        if not scale > 0:
+            raise ValueError("constraint scale must be positive")
+        if quadratic_form is not None:
+            if expression.numel() != 1:
+                raise ValueError("a quadratic form describes a one-row constraint")
+            self._forms[sum(c[0].shape[0] for c in self._constraints)] = quadratic_form
         expression = casadi.vec(expression)
         size = expression.shape[0]
         lower = np.broadcast_to(np.asarray(lower, dtype=float).ravel(order="F"), (size,))
         upper = np.broadcast_to(np.asarray(upper, dtype=float).ravel(order="F"), (size,))
-        self._constraints.append((expression, lower.copy(), upper.copy()))
+        self._constraints.append((scale * expression, scale * lower, scale * upper, family, scale))
 
-    def equal(self, left: casadi.SX, right: Any) -> None:
+    def equal(self, left: casadi.SX, right: Any, *, family: str = "other") -> None:
         """Add ``left == right``."""
-        self.constrain(left - right, 0.0, 0.0)
+        self.constrain(left - right, 0.0, 0.0, family=family)
 
     def add_cost(self, term: casadi.SX) -> None:
+        """Add a general cost term (the SQP uses its exact Hessian)."""
         self._cost = self._cost + term
+
+    def add_least_squares(self, residual: casadi.SX, weight: Any) -> None:
+        """Add ``Σ weight r²`` over the entries of ``residual`` (``weight``
+        broadcasts). Least-squares terms give the SQP its Gauss-Newton Hessian
+        ``2 Jᵀ W J``."""
+        residual = casadi.vec(residual)
+        weights = np.broadcast_to(np.asarray(weight, dtype=float).ravel(order="F"), (residual.shape[0],)).copy()
+        if np.any(weights < 0):
+            raise ValueError("least-squares weights must be non-negative")
+        self._residuals.append((residual, weights))
+
+    def output(self, name: str, expression: casadi.SX) -> None:
+        """Report ``expression`` (of the variables and parameters) in the
+        solution's values under ``name``; a variable of that name wins."""
+        self._outputs[name] = expression
 
     def build(
         self,
@@ -75,6 +155,7 @@ class NlpBuilder:
         name: str,
         sqp: "SqpSettings | None" = None,
         state_blocks: Sequence[str] = (),
+        feasibility_tolerance: float = 1e-6,
     ) -> "CompiledNlp":
         """Compile the problem.
 
@@ -87,13 +168,24 @@ class NlpBuilder:
             state_blocks: names (or name prefixes before ``/``) of the variable
                 blocks that are states: column ``k`` of each is stage ``k``'s
                 state (used by the structured QP solvers).
+            feasibility_tolerance: largest constraint violation (unscaled
+                problem units) of a successful solve.
         """
         x = casadi.vertcat(*[casadi.vec(b.symbol) for b in self._variables])
         p = casadi.vertcat(*[casadi.vec(b.symbol) for b in self._parameters])
         g = casadi.vertcat(*[c[0] for c in self._constraints])
         lbg = np.concatenate([c[1] for c in self._constraints])
         ubg = np.concatenate([c[2] for c in self._constraints])
-        problem = {"x": x, "p": p, "f": self._cost, "g": g}
+        families = np.concatenate([[c[3]] * c[0].shape[0] for c in self._constraints])
+        row_scale = np.concatenate([np.full(c[0].shape[0], c[4]) for c in self._constraints])
+        if self._residuals:
+            residual = casadi.vertcat(*[r for r, _ in self._residuals])
+            weights = np.concatenate([w for _, w in self._residuals])
+            least_squares = casadi.sum1(casadi.DM(weights) * residual**2)
+        else:
+            residual, weights, least_squares = casadi.SX(0, 1), np.zeros(0), casadi.SX(0)
+        problem = {"x": x, "p": p, "f": self._cost + least_squares, "g": g}
+        variable_names = {b.name for b in self._variables}
         common = dict(
             name=name,
             variables={b.name: b for b in self._variables},
@@ -103,6 +195,10 @@ class NlpBuilder:
             lbg=lbg,
             ubg=ubg,
             problem=problem,
+            families=families,
+            row_scale=row_scale,
+            outputs={n: e for n, e in self._outputs.items() if n not in variable_names},
+            feasibility_tolerance=feasibility_tolerance,
         )
         if solver in SQP_SOLVERS:
             from layered_locomotion.centroidal.sqp import SqpSettings, SqpSolver
@@ -111,7 +207,13 @@ class NlpBuilder:
             if solver == "sqp_rti":
                 settings = replace(settings, max_iterations=1)
             states = _stage_states(self._variables, state_blocks) if state_blocks else None
-            backend = SqpSolver(name=name, problem=problem, lbg=lbg, ubg=ubg, settings=settings, states=states)
+            backend = SqpSolver(
+                name=name, problem=problem, lbg=lbg, ubg=ubg, settings=settings, states=states,
+                least_squares=LeastSquares(residual, weights, self._cost),
+                feasibility_tolerance=feasibility_tolerance,
+                quadratic_forms={row: (form.inner, scale_of * form.form) for row, form in self._forms.items()
+                                 for scale_of in [row_scale[row]]},
+            )
             return CompiledNlp(function=None, sqp=backend, **common)
         try:
             function = casadi.nlpsol(name, solver, problem, dict(options))
@@ -124,10 +226,10 @@ SQP_SOLVERS = ("sqp", "sqp_rti")
 """Solver names served by :class:`~layered_locomotion.centroidal.sqp.SqpSolver`."""
 
 
-def _stage_states(blocks: list[_Block], names: Sequence[str]) -> list[np.ndarray]:
+def _stage_states(blocks: list[_Block], names: Sequence[str]) -> list[np.ndarray] | None:
     selected = [b for b in blocks if b.name in names or b.name.split("/")[0] in names]
     if not selected:
-        raise ConfigError(f"no variable block matches the state blocks {list(names)}")
+        return None
     columns = {b.shape[1] for b in selected}
     if len(columns) != 1:
         raise ConfigError(f"state blocks {[b.name for b in selected]} have different numbers of columns")
@@ -139,8 +241,8 @@ def _stage_states(blocks: list[_Block], names: Sequence[str]) -> list[np.ndarray
 
 @dataclass
 class NlpResult:
-    """Solution of one solve: variable name -> value, the stats, and the raw
-    primal/dual vectors for warm starting."""
+    """Solution of one solve: variable (and output) name -> value, the stats,
+    and the raw primal/dual vectors for warm starting."""
 
     values: dict[str, np.ndarray]
     stats: SolverStats
@@ -166,7 +268,11 @@ class CompiledNlp:
         n_p: int,
         lbg: np.ndarray,
         ubg: np.ndarray,
-        problem: dict[str, Any] | None = None,
+        problem: dict[str, Any],
+        families: np.ndarray,
+        row_scale: np.ndarray,
+        outputs: Mapping[str, casadi.SX],
+        feasibility_tolerance: float,
         sqp: "SqpSolver | None" = None,
     ) -> None:
         self.name = name
@@ -180,6 +286,18 @@ class CompiledNlp:
         self.n_p = n_p
         self.lbg = lbg
         self.ubg = ubg
+        self.feasibility_tolerance = feasibility_tolerance
+        self.row_scale = row_scale
+        self.family_rows = {family: np.flatnonzero(families == family) for family in dict.fromkeys(families)}
+        self.output_names = list(outputs)
+        # One evaluation gives the cost, the constraints and the outputs at a point.
+        from layered_locomotion.centroidal.dense_qp import Buffered
+
+        self._check = Buffered(casadi.Function(
+            f"{name}_check", [problem["x"], problem["p"]],
+            [problem["f"], casadi.densify(problem["g"]), *[casadi.densify(casadi.vec(e)) for e in outputs.values()]],
+        ))
+        self._output_shapes = [e.shape for e in outputs.values()]
 
     @property
     def n_g(self) -> int:
@@ -198,9 +316,13 @@ class CompiledNlp:
         return out
 
     def pack_variables(self, values: Mapping[str, Any], *, default: float = 0.0) -> np.ndarray:
+        """Primal vector from values by variable name (names that are not
+        variables, e.g. outputs, are ignored)."""
         out = np.full(self.n_x, default)
         for name, value in values.items():
-            block = self.variables[name]
+            block = self.variables.get(name)
+            if block is None:
+                continue
             size = block.shape[0] * block.shape[1]
             out[block.offset : block.offset + size] = np.reshape(
                 np.asarray(value, dtype=float), block.shape
@@ -214,6 +336,20 @@ class CompiledNlp:
             out[name] = np.reshape(x[block.offset : block.offset + size], block.shape, order="F")
         return out
 
+    def evaluate(self, x: np.ndarray, p: np.ndarray) -> tuple[float, dict[str, float], dict[str, np.ndarray]]:
+        """Cost, largest violation per family (unscaled) and outputs at ``x``."""
+        raw = self._check(x, p)
+        cost = float(raw[0][0, 0])
+        g = raw[1].ravel(order="F")
+        excess = np.maximum(np.maximum(self.lbg - g, g - self.ubg), 0.0) / self.row_scale
+        excess[~np.isfinite(g)] = np.inf
+        violations = {family: float(np.max(excess[rows], initial=0.0)) for family, rows in self.family_rows.items()}
+        outputs = {
+            name: np.reshape(value.ravel(order="F"), shape, order="F").copy()
+            for name, value, shape in zip(self.output_names, raw[2:], self._output_shapes)
+        }
+        return cost, violations, outputs
+
     def solve(
         self,
         parameters: Mapping[str, Any],
@@ -222,69 +358,57 @@ class CompiledNlp:
         lam_g: np.ndarray | None = None,
         lam_x: np.ndarray | None = None,
     ) -> NlpResult:
-        """Solve; raise :class:`SolverError` if the solver does not report success."""
-        if self.sqp is not None:
-            return self._solve_sqp(parameters, initial_x=initial_x, lam_g=lam_g)
-        arguments: dict[str, Any] = {
-            "x0": initial_x,
-            "p": self.pack_parameters(parameters),
-            "lbg": self.lbg,
-            "ubg": self.ubg,
-        }
-        if lam_g is not None:
-            arguments["lam_g0"] = lam_g
-        if lam_x is not None:
-            arguments["lam_x0"] = lam_x
-        began = time.perf_counter()
-        try:
-            raw = self.function(**arguments)
-        except RuntimeError as error:  # CasADi raises on internal errors
-            raise SolverError(str(error).splitlines()[0], problem=self.name, status="exception") from None
-        elapsed = time.perf_counter() - began
-        stats = self.function.stats()
-        status = str(stats.get("return_status", stats.get("success", "unknown")))
-        x = np.asarray(raw["x"]).ravel()
-        solver_stats = SolverStats(
-            success=bool(stats.get("success", False)) and bool(np.all(np.isfinite(x))),
-            status=status,
-            iterations=int(stats.get("iter_count", -1)),
-            solve_time_s=elapsed,
-            cost=float(raw["f"]),
-        )
-        if not solver_stats.success:
-            raise SolverError("solver did not converge", problem=self.name, status=status)
-        return NlpResult(
-            values=self.unpack_variables(x),
-            stats=solver_stats,
-            x=x,
-            lam_g=np.asarray(raw["lam_g"]).ravel(),
-            lam_x=np.asarray(raw["lam_x"]).ravel(),
-        )
-
-    def _solve_sqp(self, parameters: Mapping[str, Any], *, initial_x: np.ndarray, lam_g: np.ndarray | None) -> NlpResult:
-        assert self.sqp is not None
+        """Solve and check the result. Raises :class:`SolverError` when the
+        solver fails outright (no usable point); a point that is returned but
+        not converged to tolerance comes back with ``stats.success`` False."""
         p = self.pack_parameters(parameters)
         if not np.all(np.isfinite(p)):
             raise SolverError("non-finite parameter values", problem=self.name, status="non_finite_parameters")
         began = time.perf_counter()
-        try:
-            output = self.sqp.solve(p, x0=initial_x, lam_g0=lam_g)
-        except RuntimeError as error:
-            if isinstance(error, SolverError):
-                raise
-            raise SolverError(str(error).splitlines()[0], problem=self.name, status="exception") from None
-        elapsed = time.perf_counter() - began
-        stats = SolverStats(
-            success=True,
-            status=output.status,
-            iterations=output.iterations,
+        if self.sqp is not None:
+            try:
+                output = self.sqp.solve(p, x0=initial_x, lam_g0=lam_g)
+            except RuntimeError as error:
+                if isinstance(error, SolverError):
+                    raise
+                raise SolverError(str(error).splitlines()[0], problem=self.name, status="exception") from None
+            elapsed = time.perf_counter() - began
+            x, lam, lam_bounds = output.x, output.lam_g, np.zeros(self.n_x)
+            status, iterations, converged = output.status, output.iterations, output.status == "converged"
+        else:
+            arguments: dict[str, Any] = {"x0": initial_x, "p": p, "lbg": self.lbg, "ubg": self.ubg}
+            if lam_g is not None:
+                arguments["lam_g0"] = lam_g
+            if lam_x is not None:
+                arguments["lam_x0"] = lam_x
+            try:
+                raw = self.function(**arguments)
+            except RuntimeError as error:  # CasADi raises on internal errors
+                raise SolverError(str(error).splitlines()[0], problem=self.name, status="exception") from None
+            elapsed = time.perf_counter() - began
+            stats = self.function.stats()
+            status = str(stats.get("return_status", stats.get("success", "unknown")))
+            iterations = int(stats.get("iter_count", -1))
+            x = np.asarray(raw["x"]).ravel()
+            lam, lam_bounds = np.asarray(raw["lam_g"]).ravel(), np.asarray(raw["lam_x"]).ravel()
+            converged = bool(stats.get("success", False))
+            if not (converged and np.all(np.isfinite(x))):
+                raise SolverError("solver did not converge", problem=self.name, status=status)
+        cost, violations, outputs = self.evaluate(x, p)
+        if not np.isfinite(cost):
+            raise SolverError("non-finite cost", problem=self.name, status="non_finite_evaluation")
+        feasible = max(violations.values(), default=0.0) <= self.feasibility_tolerance
+        if converged and not feasible:
+            status = f"{status}: infeasible_to_tolerance"
+        solver_stats = SolverStats(
+            success=converged and feasible,
+            status=status,
+            iterations=iterations,
             solve_time_s=elapsed,
-            cost=output.cost,
+            cost=cost,
+            violations=violations,
+            tolerance=self.feasibility_tolerance,
         )
-        return NlpResult(
-            values=self.unpack_variables(output.x),
-            stats=stats,
-            x=output.x,
-            lam_g=output.lam_g,
-            lam_x=np.zeros(self.n_x),
-        )
+        values = self.unpack_variables(x)
+        values.update(outputs)
+        return NlpResult(values=values, stats=solver_stats, x=x, lam_g=lam, lam_x=lam_bounds)

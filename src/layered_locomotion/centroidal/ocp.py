@@ -10,19 +10,38 @@ Knots ``k = 0..N`` are ``Δ`` apart. For each contact ``c`` and corner ``j``::
     com[k+1] = com[k] + Δ vel[k]
     vel[k+1] = vel[k] + Δ (Σ Γ_ck f_cj[k] + g + d)
     L[k+1]   = L[k]   + Δ Σ Γ_ck (p_c[k] + R_ck r_j − com[k]) × f_cj[k]
-    p_c[k+1] = p_c[k] + Δ (1 − Γ_ck) v_c[k]
 
 where ``d`` is a constant force per unit mass assumed on the CoM (a
-parameter: zero for the nominal controller), with a linearised friction cone on every corner force (k < N), a box on the
-contact location in the nominal foot frame at every knot where the contact is
-on the ground, and the cost of the nominal controller (CoM error, angular
+parameter: zero for the nominal controller), with a linearised friction cone
+on every corner force (k < N), a box on the contact location in the nominal
+foot frame at every knot where the contact is on the ground in a future
+placement, and the cost of the nominal controller (CoM error, angular
 momentum, contact deviation, corner-force symmetry, force rate of change and a
 normal-force regulariser towards the contact's share of the weight).
+
+Two transcriptions of this one problem (``mpc.formulation``):
+
+* :class:`~layered_locomotion.centroidal.ocp_knots.KnotOcp` (``knots``): the
+  published layout. CoM, velocity, angular momentum and every contact's
+  location are decision variables at every knot, contact velocities at every
+  interval, tied by the dynamics as equality constraints.
+* :class:`~layered_locomotion.centroidal.ocp_condensed.CondensedOcp`
+  (``condensed``): the states are eliminated by forward simulation of the
+  same dynamics (they are expressions of the forces), and each future
+  placement of a contact has one location variable instead of one per knot.
+  A contact on the ground cannot move and a swinging contact exerts no force,
+  so the optimum and the cost are those of ``knots``; the problem has about a
+  third of the variables and no equality constraints.
+
+Both expose the same attributes to extensions (``com``, ``vel``, ``angmom``,
+``positions``, ``forces``, the parameters, :meth:`CentroidalOcp.total_force`).
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import casadi
 import numpy as np
@@ -32,6 +51,10 @@ from layered_locomotion.centroidal.friction import linearized_cone
 from layered_locomotion.messages import GRAVITY
 
 GRAVITY_NORM = float(-GRAVITY[2])
+
+CONTACT_BOX_RELAXATION = 1e3
+"""Half-width [m] of the box at knots where it does not apply (an unbounded box
+written as a bound, so the constraint rows keep one sparsity)."""
 
 
 @dataclass(frozen=True)
@@ -67,16 +90,47 @@ class OcpContact:
     corners: np.ndarray
 
 
-class CentroidalOcp:
+@dataclass(frozen=True)
+class ContactSchedule:
+    """What the plan says of one contact at the knots, as the MPC samples it.
+
+    Attributes:
+        position0: measured contact location [m], (3,).
+        active: (N+1,) 1 where the contact is on the ground.
+        nominal: (N+1, 3) planned location of the current or next placement [m].
+        rotation: (N+1, 3, 3) its orientation.
+        placement: (N+1,) index of the placement in effect at each knot: 0 for
+            the placement the contact is on now (or, while it swings, the one it
+            left), 1, 2, ... for the following ones.
+        weight_share: (N,) the contact's share of the weight at each interval.
+    """
+
+    position0: np.ndarray
+    active: np.ndarray
+    nominal: np.ndarray
+    rotation: np.ndarray
+    placement: np.ndarray
+    weight_share: np.ndarray
+
+    @property
+    def landed(self) -> np.ndarray:
+        """(N+1,) 1 where the contact is on the ground in a future placement."""
+        return ((self.active > 0.5) & (self.placement > 0)).astype(float)
+
+
+class CentroidalOcp(ABC):
     """Symbols and constraints of the centroidal problem, before compilation.
 
     Attributes exposed for extensions (all CasADi SX):
-        com, vel, angmom: (3, N+1) states.
-        positions[c]: (3, N+1) contact locations; velocities[c]: (3, N).
-        forces[c]: list over corners of (3, N) forces.
+        com, vel, angmom: (3, N+1) states (variables or expressions of the
+            variables, depending on the transcription).
+        positions[c]: (3, N+1) contact locations.
+        forces[c]: list over corners of (3, N) forces (variables).
         active[c]: (1, N+1) contact status parameter (0/1).
         com_ref: (3, N+1) CoM reference parameter.
     """
+
+    formulation = ""
 
     def __init__(
         self,
@@ -96,22 +150,14 @@ class CentroidalOcp:
         self.contacts = contacts
         self.horizon = horizon
         self.knot_dt = knot_dt
+        self.weights = weights
         n = horizon
         b = builder
 
-        self.com = b.variable("com", 3, n + 1)
-        self.vel = b.variable("vel", 3, n + 1)
-        self.angmom = b.variable("angmom", 3, n + 1)
-        self.positions: dict[str, casadi.SX] = {}
-        self.velocities: dict[str, casadi.SX] = {}
-        self.forces: dict[str, list[casadi.SX]] = {}
-        for contact in contacts:
-            self.positions[contact.name] = b.variable(f"position/{contact.name}", 3, n + 1)
-            self.velocities[contact.name] = b.variable(f"velocity/{contact.name}", 3, n)
-            self.forces[contact.name] = [
-                b.variable(f"force/{contact.name}/{j}", 3, n) for j in range(len(contact.corners))
-            ]
-
+        self.forces: dict[str, list[casadi.SX]] = {
+            contact.name: [b.variable(f"force/{contact.name}/{j}", 3, n) for j in range(len(contact.corners))]
+            for contact in contacts
+        }
         self.com0 = b.parameter("com0", 3)
         self.vel0 = b.parameter("vel0", 3)
         self.angmom0 = b.parameter("angmom0", 3)
@@ -125,7 +171,6 @@ class CentroidalOcp:
         self.rotation: dict[str, casadi.SX] = {}
         self.active: dict[str, casadi.SX] = {}
         self.weight_share: dict[str, casadi.SX] = {}
-        self.landed: dict[str, casadi.SX] = {}  # 1 where on the ground in a future placement
         for contact in contacts:
             name = contact.name
             self.position0[name] = b.parameter(f"position0/{name}", 3)
@@ -133,12 +178,46 @@ class CentroidalOcp:
             self.rotation[name] = b.parameter(f"rotation/{name}", 9, n + 1)
             self.active[name] = b.parameter(f"active/{name}", 1, n + 1)
             self.weight_share[name] = b.parameter(f"weight_share/{name}", 1, n)
-            self.landed[name] = b.parameter(f"landed/{name}", 1, n + 1)
 
-        self._dynamics()
+        self.positions: dict[str, casadi.SX] = {}
+        self.com, self.vel, self.angmom = self._transcribe()
+        for name, value in (("com", self.com), ("vel", self.vel), ("angmom", self.angmom)):
+            b.output(name, value)
+        for contact in contacts:
+            b.output(f"position/{contact.name}", self.positions[contact.name])
         self._friction_cones(friction)
         self._contact_box(np.asarray(box_lower, float), np.asarray(box_upper, float))
         self._cost(weights)
+
+    # ------------------------------------------------------------------ transcription
+
+    @abstractmethod
+    def _transcribe(self) -> tuple[casadi.SX, casadi.SX, casadi.SX]:
+        """Create the state and contact-location symbols (filling
+        ``self.positions``) and their dynamics; return ``com, vel, angmom``."""
+
+    @abstractmethod
+    def _contact_box(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        """The contact-location box on future placements."""
+
+    @abstractmethod
+    def _contact_cost(self, weight: float) -> None:
+        """The contact-location deviation cost."""
+
+    def contact_values(self, name: str, schedule: ContactSchedule) -> dict[str, np.ndarray]:
+        """Parameter values of contact ``name`` for one solve."""
+        return {
+            f"position0/{name}": schedule.position0,
+            f"nominal/{name}": schedule.nominal.T,
+            f"rotation/{name}": np.array([r.ravel(order="F") for r in schedule.rotation]).T,
+            f"active/{name}": schedule.active[None, :],
+            f"weight_share/{name}": schedule.weight_share[None, :],
+        }
+
+    def initial_guess(self, parameters: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Guess of the transcription's own variables (not the forces) when no
+        previous solution exists."""
+        return {}
 
     # ------------------------------------------------------------------ helpers
 
@@ -153,46 +232,30 @@ class CentroidalOcp:
                 total = total + self.active[contact.name][0, k] * force[:, k]
         return total
 
-    # ------------------------------------------------------------------ pieces
-
-    def _dynamics(self) -> None:
-        b, dt, ops = self.builder, self.knot_dt, casadi_ops()
-        b.equal(self.com[:, 0], self.com0)
-        b.equal(self.vel[:, 0], self.vel0)
-        b.equal(self.angmom[:, 0], self.angmom0)
+    def momentum_rate(self, k: int, com: casadi.SX, vel: casadi.SX, positions: dict[str, casadi.SX]):
+        """Centroidal dynamics at knot ``k`` from the given CoM, velocity and
+        contact locations (per unit mass)."""
+        corner_positions, corner_forces, corner_status = [], [], []
         for contact in self.contacts:
-            b.equal(self.positions[contact.name][:, 0], self.position0[contact.name])
-        for k in range(self.horizon):
-            corner_positions, corner_forces, corner_status = [], [], []
-            for contact in self.contacts:
-                name = contact.name
-                rotation = self.rotation_at(name, k)
-                for j, corner in enumerate(contact.corners):
-                    corner_positions.append(
-                        self.positions[name][:, k] + casadi.mtimes(rotation, casadi.DM(corner))
-                    )
-                    corner_forces.append(self.forces[name][j][:, k])
-                    corner_status.append(self.active[name][0, k])
-            rate = centroidal_derivative(
-                self.com[:, k],
-                self.vel[:, k],
-                corner_positions,
-                corner_forces,
-                corner_status,
-                mass=1.0,
-                external_force=self.disturbance,
-                ops=ops,
-            )
-            b.equal(self.com[:, k + 1], self.com[:, k] + dt * rate.com_velocity)
-            b.equal(self.vel[:, k + 1], self.vel[:, k] + dt * rate.linear_momentum_rate)
-            b.equal(self.angmom[:, k + 1], self.angmom[:, k] + dt * rate.angular_momentum_rate)
-            for contact in self.contacts:
-                name = contact.name
-                b.equal(
-                    self.positions[name][:, k + 1],
-                    self.positions[name][:, k]
-                    + dt * (1 - self.active[name][0, k]) * self.velocities[name][:, k],
-                )
+            name = contact.name
+            rotation = self.rotation_at(name, k)
+            for j, corner in enumerate(contact.corners):
+                corner_positions.append(positions[name] + casadi.mtimes(rotation, casadi.DM(corner)))
+                corner_forces.append(self.forces[name][j][:, k])
+                corner_status.append(self.active[name][0, k])
+        return centroidal_derivative(
+            com, vel, corner_positions, corner_forces, corner_status,
+            mass=1.0, external_force=self.disturbance, ops=casadi_ops(),
+        )
+
+    def box_rows(self, name: str, error: casadi.SX, applies: casadi.SX, lower: np.ndarray, upper: np.ndarray) -> None:
+        """``lower <= error <= upper`` where ``applies`` is 1, unbounded (a
+        :data:`CONTACT_BOX_RELAXATION` box) where it is 0."""
+        relax = (1 - applies) * CONTACT_BOX_RELAXATION
+        self.builder.constrain(error - casadi.DM(lower) + relax, lower=0.0, family="contact_box")
+        self.builder.constrain(error - casadi.DM(upper) - relax, upper=0.0, family="contact_box")
+
+    # ------------------------------------------------------------------ shared pieces
 
     def _friction_cones(self, friction: float) -> None:
         cone = casadi.DM(linearized_cone(friction))
@@ -200,43 +263,59 @@ class CentroidalOcp:
             for k in range(self.horizon):
                 rotated = casadi.mtimes(cone, self.rotation_at(contact.name, k).T)
                 for force in self.forces[contact.name]:
-                    self.builder.constrain(casadi.mtimes(rotated, force[:, k]), upper=0.0)
-
-    def _contact_box(self, lower: np.ndarray, upper: np.ndarray) -> None:
-        # Only on future placements: a swinging foot may be far from its next
-        # foothold, and a foot already on the ground cannot move (its measured
-        # position may differ slightly from the plan, e.g. sunk into a soft
-        # floor). Other knots get an unbounded (big) box.
-        big = 1e3
-        for contact in self.contacts:
-            name = contact.name
-            for k in range(1, self.horizon + 1):
-                error = casadi.mtimes(
-                    self.rotation_at(name, k).T, self.positions[name][:, k] - self.nominal[name][:, k]
-                )
-                relax = (1 - self.landed[name][0, k]) * big
-                self.builder.constrain(error - casadi.DM(lower) + relax, lower=0.0)
-                self.builder.constrain(error - casadi.DM(upper) - relax, upper=0.0)
+                    self.builder.constrain(casadi.mtimes(rotated, force[:, k]), upper=0.0, family="friction_cone")
 
     def _cost(self, weights: OcpWeights) -> None:
         b = self.builder
         for axis in range(3):
-            b.add_cost(weights.com[axis] * casadi.sumsqr(self.com[axis, :] - self.com_ref[axis, :]))
-        b.add_cost(weights.angular_momentum * casadi.sumsqr(self.angmom - self.angmom_ref))
+            b.add_least_squares(self.com[axis, :] - self.com_ref[axis, :], weights.com[axis])
+        b.add_least_squares(self.angmom - self.angmom_ref, weights.angular_momentum)
+        self._contact_cost(weights.contact_position)
         for contact in self.contacts:
             name = contact.name
             forces = self.forces[name]
-            b.add_cost(weights.contact_position * casadi.sumsqr(self.positions[name] - self.nominal[name]))
             mean_force = sum(forces[1:], forces[0]) / len(forces)
             share = GRAVITY_NORM * self.weight_share[name] / len(forces)
             for force in forces:
-                b.add_cost(weights.force_symmetry * casadi.sumsqr(force - mean_force))
+                if len(forces) > 1:
+                    b.add_least_squares(force - mean_force, weights.force_symmetry)
                 if self.horizon > 1:
                     rate = force[:, 1:] - force[:, :-1]
                     for axis in range(3):
-                        b.add_cost(weights.force_rate[axis] * casadi.sumsqr(rate[axis, :]))
-                b.add_cost(weights.force * casadi.sumsqr(force[2, :] - share))
+                        b.add_least_squares(rate[axis, :], weights.force_rate[axis])
+                b.add_least_squares(force[2, :] - share, weights.force)
                 if weights.force_tangential > 0:
                     for k in range(self.horizon):
                         local = casadi.mtimes(self.rotation_at(name, k).T, force[:, k])
-                        b.add_cost(weights.force_tangential * casadi.sumsqr(local[:2]))
+                        b.add_least_squares(local[:2], weights.force_tangential)
+
+
+def contact_schedule(
+    contact_plan: Any,
+    name: str,
+    times: np.ndarray,
+    *,
+    time: float,
+    active: np.ndarray,
+    position0: np.ndarray,
+    weight_share: np.ndarray,
+) -> ContactSchedule:
+    """Sample a contact plan at the knot times [s] (see :class:`ContactSchedule`;
+    ``active`` is the plan's contact status at those times)."""
+    phases = [contact_plan.current_or_next_phase(name, t) for t in times]
+    current = contact_plan.active_phase(name, time)
+    placement = np.zeros(len(times), dtype=int)
+    seen: list[Any] = []
+    for k, (phase, on_ground) in enumerate(zip(phases, active)):
+        if on_ground > 0.5 and phase is not current:
+            if not any(phase is other for other in seen):
+                seen.append(phase)
+            placement[k] = next(i for i, other in enumerate(seen) if other is phase) + 1
+    return ContactSchedule(
+        position0=np.asarray(position0, float),
+        active=active,
+        nominal=np.array([p.position for p in phases]),
+        rotation=np.array([p.rotation for p in phases]),
+        placement=placement,
+        weight_share=np.asarray(weight_share, float),
+    )

@@ -31,21 +31,30 @@ unless ``require_convergence``. A QP failure or a non-finite value raises
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import casadi
 import numpy as np
 
+from layered_locomotion.centroidal.active_set_qp import ActiveSetQp
+from layered_locomotion.centroidal.dense_qp import Convexifier, DenseLinearization
 from layered_locomotion.centroidal.ocp_structure import OcpStructure, detect_structure
 from layered_locomotion.centroidal.piqp_qp import QpSolution
 from layered_locomotion.exceptions import ConfigError, SolverError
+
+if TYPE_CHECKING:
+    from layered_locomotion.centroidal.nlp import LeastSquares
 
 ARMIJO = 1e-4
 """Sufficient-decrease fraction of the line search."""
 
 STRUCTURED_QP_SOLVERS = ("hpipm",)
 """``conic`` plugins that need the stage-wise layout."""
+
+DENSE_QP_SOLVERS = ("active_set",)
+"""QP solvers on dense matrices (:mod:`~layered_locomotion.centroidal.dense_qp`)."""
 
 
 @dataclass
@@ -100,18 +109,54 @@ class SqpSolver:
         ubg: np.ndarray,
         settings: SqpSettings,
         states: list[np.ndarray] | None = None,
+        least_squares: "LeastSquares | None" = None,
+        feasibility_tolerance: float = 1e-6,
+        quadratic_forms: Mapping[int, tuple[casadi.SX, np.ndarray]] | None = None,
     ) -> None:
         self.name = name
         self.settings = settings
+        self.feasibility_tolerance = feasibility_tolerance
         x, p, f, g = problem["x"], problem["p"], problem["f"], problem["g"]
         self.n_x, self.n_g = x.shape[0], g.shape[0]
         self.lbg = np.asarray(lbg, float)
         self.ubg = np.asarray(ubg, float)
         if settings.hessian not in ("gauss_newton", "exact"):
             raise ConfigError(f"unknown Hessian {settings.hessian!r} (gauss_newton, exact)", path="mpc.sqp.hessian")
+        options: dict[str, Any] = {}
+        if settings.jit:
+            options = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
+        try:
+            self._cost_constraints = casadi.Function(f"{name}_fg", [x, p], [f, g], options)
+        except RuntimeError as error:
+            raise ConfigError(f"cannot compile the SQP functions: {error}", path="mpc.sqp.jit") from None
+        self._dense: DenseLinearization | None = None
+        self._factor: np.ndarray | None = None
+        self._convexify = Convexifier()
+        if settings.qp_solver in DENSE_QP_SOLVERS:
+            if least_squares is None:
+                raise ConfigError(f"QP solver {settings.qp_solver!r} needs a least-squares cost", path="mpc.sqp.qp_solver")
+            self._dense = DenseLinearization(
+                name=name, x=x, p=p, residual=least_squares.residual, weights=least_squares.weights,
+                other=least_squares.other, g=g, regularization=settings.regularization,
+                constraint_curvature=settings.hessian == "exact", quadratic_forms=quadratic_forms or {},
+            )
+            layout = _identity_layout(self.n_x, self.n_g)
+            self.layout = layout
+            self._qp_lower, self._qp_upper = layout.bounds(self.lbg, self.ubg)
+            self._qp: Any = ActiveSetQp(n=self.n_x, m=self.n_g, equality=self._qp_lower == self._qp_upper,
+                                        options=settings.qp_options)
+            self._lam_qp = np.zeros(layout.n_rows)
+            return
         lam = casadi.SX.sym("lam_g", self.n_g)
-        lagrangian = f if settings.hessian == "gauss_newton" else f + casadi.dot(lam, g)
-        hessian = casadi.hessian(lagrangian, x)[0] + settings.regularization * casadi.SX.eye(self.n_x)
+        if settings.hessian == "exact":
+            hessian = casadi.hessian(f + casadi.dot(lam, g), x)[0]
+        elif least_squares is not None:
+            jr = casadi.jacobian(least_squares.residual, x)
+            hessian = 2 * casadi.mtimes(jr.T, casadi.mtimes(casadi.diag(casadi.DM(least_squares.weights)), jr))
+            hessian = hessian + casadi.hessian(least_squares.other, x)[0]
+        else:
+            hessian = casadi.hessian(f, x)[0]
+        hessian = hessian + settings.regularization * casadi.SX.eye(self.n_x)
         gradient = casadi.gradient(f, x)
         jacobian = casadi.jacobian(g, x)
 
@@ -125,19 +170,15 @@ class SqpSolver:
             layout = _identity_layout(self.n_x, self.n_g)
         self.layout = layout
         h_q, grad_q, g_q, a_q = layout.transform(hessian, gradient, g, jacobian)
-        options: dict[str, Any] = {}
-        if settings.jit:
-            options = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
         try:
             self._qp_data = casadi.Function(f"{name}_qp_data", [x, p, lam], [h_q, grad_q, g_q, a_q, f, g], options)
-            self._cost_constraints = casadi.Function(f"{name}_fg", [x, p], [f, g], options)
         except RuntimeError as error:
             raise ConfigError(f"cannot compile the SQP functions: {error}", path="mpc.sqp.jit") from None
         self._qp_lower, self._qp_upper = layout.bounds(self.lbg, self.ubg)
         if settings.qp_solver == "piqp":
             from layered_locomotion.centroidal.piqp_qp import PiqpQp
 
-            self._qp: Any = PiqpQp(
+            self._qp = PiqpQp(
                 hessian=h_q.sparsity(), constraints=a_q.sparsity(),
                 equality=self._qp_lower == self._qp_upper, options=settings.qp_options,
             )
@@ -158,19 +199,21 @@ class SqpSolver:
         if lam_g0 is not None:
             self._lam_qp = self.layout.duals_to_qp(np.asarray(lam_g0, float), self._lam_qp)
         lam = self.layout.duals_from_qp(self._lam_qp)
+        if self._dense is not None:
+            self._dense.begin(x, p)
         status = "iteration_budget"
         iterations = 0
         violation = np.inf
         smallest_step = 1.0
         accepted: tuple[float, float] | None = None  # (cost, violation) at x, when known
         for iterations in range(1, settings.max_iterations + 1):
-            h, grad, g_value, a, cost_value, g_nlp = self._qp_data(x, p, lam)
-            g_value = np.asarray(g_value).ravel()
-            grad_value = np.asarray(grad).ravel()
+            h, grad_value, g_value, a, cost_value, g_nlp = self._linearize(x, p, lam)
             if not (np.all(np.isfinite(g_value)) and np.all(np.isfinite(grad_value))):
                 raise SolverError("non-finite constraint or gradient values", problem=self.name, status="non_finite_evaluation")
+            extra = {"factor": self._factor} if self._dense is not None else {}
             solution = self._qp.solve(
-                h=h, g=grad, a=a, lba=self._qp_lower - g_value, uba=self._qp_upper - g_value, lam_a0=self._lam_qp
+                h=h, g=grad_value, a=a, lba=self._qp_lower - g_value, uba=self._qp_upper - g_value,
+                lam_a0=self._lam_qp, **extra,
             )
             if not solution.success:
                 raise SolverError(
@@ -182,19 +225,25 @@ class SqpSolver:
             step = step_qp[self.layout.x_position]
             alpha = 1.0
             if settings.line_search:
-                alpha, accepted = self._line_search(
-                    x, p, step, cost=float(cost_value), constraints=np.asarray(g_nlp).ravel(),
-                    slope=float(grad_value @ step_qp), multipliers=lam_qp,
+                correction = functools.partial(
+                    self._second_order_correction, h=h, gradient=grad_value, a=a, g_value=g_value, extra=extra
                 )
-                step = alpha * step
-                lam_qp = self._lam_qp + alpha * (lam_qp - self._lam_qp)
+                alpha, accepted, corrected = self._line_search(
+                    x, p, step, cost=cost_value, constraints=g_nlp,
+                    slope=float(grad_value @ step_qp), multipliers=lam_qp, correction=correction,
+                )
+                if corrected is not None:
+                    step, lam_qp = corrected
+                else:
+                    step = alpha * step
+                    lam_qp = self._lam_qp + alpha * (lam_qp - self._lam_qp)
             smallest_step = min(smallest_step, alpha)
             x += step
             self._lam_qp = lam_qp
             lam = self.layout.duals_from_qp(lam_qp)
             if settings.max_iterations > 1 and np.max(np.abs(step), initial=0.0) <= settings.tolerance:
                 violation = accepted[1] if accepted is not None else self._violation(x, p)[1]
-                if violation <= settings.tolerance:
+                if violation <= self.feasibility_tolerance:
                     status = "converged"
                     break
         cost, violation = accepted if accepted is not None else self._violation(x, p)
@@ -209,18 +258,48 @@ class SqpSolver:
             step_length=smallest_step,
         )
 
+    def _linearize(self, x: np.ndarray, p: np.ndarray, lam: np.ndarray):
+        """The QP's data at ``(x, λ)``: Hessian, gradient, constraint values
+        and Jacobian (QP layout), the cost and the NLP's constraint values."""
+        if self._dense is not None:
+            data = self._dense.evaluate(x, p, lam)
+            h, gradient, self._factor = self._convexify(data, lam=lam, lower=self.lbg, upper=self.ubg)
+            return h, gradient, data.g, data.a, data.cost, data.g
+        h, grad, g_value, a, cost_value, g_nlp = self._qp_data(x, p, lam)
+        return h, np.asarray(grad).ravel(), np.asarray(g_value).ravel(), a, float(cost_value), np.asarray(g_nlp).ravel()
+
+    def _second_order_correction(
+        self, x: np.ndarray, p: np.ndarray, step: np.ndarray, g_trial: np.ndarray, *, h, gradient, a, g_value, extra
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The step recomputed with the constraints' values at ``x + step``
+        (``g(x + d) − A d`` in place of ``g(x)``): the same QP matrices, so it
+        corrects the second-order error of the nonlinear rows that makes the
+        merit reject a good full step (the Maratos effect)."""
+        shifted = self.layout.bounds_values(g_trial) - a @ step if self._dense is not None else None
+        if shifted is None:
+            return None
+        solution = self._qp.solve(
+            h=h, g=gradient, a=a, lba=self._qp_lower - shifted, uba=self._qp_upper - shifted,
+            lam_a0=self._lam_qp, **extra,
+        )
+        if not solution.success or not np.all(np.isfinite(solution.x)):
+            return None
+        return solution.x[self.layout.x_position], solution.lam_a
+
     def _line_search(
         self, x: np.ndarray, p: np.ndarray, step: np.ndarray, *, cost: float, constraints: np.ndarray,
-        slope: float, multipliers: np.ndarray,
-    ) -> tuple[float, tuple[float, float]]:
+        slope: float, multipliers: np.ndarray, correction=None,
+    ) -> tuple[float, tuple[float, float], tuple[np.ndarray, np.ndarray] | None]:
         """Backtracking on the ℓ1 merit ``φ = f + μ Σ violation`` (Armijo rule).
 
         ``μ`` exceeds the QP's largest multiplier, which makes the QP step a
         descent direction of ``φ``: ``Dφ = ∇fᵀd − μ‖violation‖₁`` (the step
-        satisfies the linearised constraints). Halves the step up to
-        ``line_search_backtracks`` times; the last trial is taken if none
-        passes. Returns the step fraction and ``(cost, largest violation)`` at
-        the point taken.
+        satisfies the linearised constraints). When the full step fails, a
+        second-order correction is tried first (``correction``: returns the
+        corrected step and its multipliers); then the step is halved up to
+        ``line_search_backtracks`` times, the last trial taken if none
+        passes. Returns the step fraction, ``(cost, largest violation)`` at
+        the point taken and the corrected step if that was taken.
         """
         weight = 1.1 * float(np.max(np.abs(multipliers), initial=0.0)) + 1.0
         excess0, _ = self._excess(constraints)
@@ -228,12 +307,19 @@ class SqpSolver:
         derivative = min(slope - weight * excess0, 0.0)
         alpha = 1.0
         for attempt in range(self.settings.line_search_backtracks + 1):
-            f, g = self._cost_constraints(x + alpha * step, p)
-            excess, largest = self._excess(np.asarray(g).ravel())
-            merit = float(f) + weight * excess
+            f, g = self._fg(x + alpha * step, p)
+            excess, largest = self._excess(g)
+            merit = f + weight * excess
             last = attempt == self.settings.line_search_backtracks
             if last or (np.isfinite(merit) and merit <= merit0 + ARMIJO * alpha * derivative):
-                return alpha, (float(f), largest)
+                return alpha, (f, largest), None
+            if attempt == 0 and correction is not None:
+                corrected = correction(x, p, step, g)
+                if corrected is not None:
+                    f_c, g_c = self._fg(x + corrected[0], p)
+                    excess_c, largest_c = self._excess(g_c)
+                    if np.isfinite(f_c) and f_c + weight * excess_c <= merit0 + ARMIJO * derivative:
+                        return 1.0, (f_c, largest_c), corrected
             alpha *= 0.5
         raise AssertionError("unreachable")
 
@@ -245,8 +331,15 @@ class SqpSolver:
 
     def _violation(self, x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
         """Cost and largest constraint violation at ``x``."""
+        f, g = self._fg(x, p)
+        return f, self._excess(g)[1]
+
+    def _fg(self, x: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """Cost and constraint values at ``x``."""
+        if self._dense is not None:
+            return self._dense.cost_constraints(x, p)
         f, g = self._cost_constraints(x, p)
-        return float(f), self._excess(np.asarray(g).ravel())[1]
+        return float(f), np.asarray(g).ravel()
 
 
 class ConicQp:
@@ -350,6 +443,13 @@ class _QpLayout:
         a_q = _triplet(np.array(a_rows), np.array(a_cols), a_values, self.n_rows, n_z)
         g_q = casadi.vertcat(*g_entries)
         return h_q, grad_q, g_q, a_q
+
+    def bounds_values(self, g: np.ndarray) -> np.ndarray:
+        """Constraint values ``g`` (NLP rows) in the QP's row order and scale
+        (identity layouts only)."""
+        if self.copies or not np.array_equal(self.row_source, np.arange(len(g))):
+            raise ConfigError("internal error: bounds_values needs an identity layout")
+        return g * self.row_scale
 
     def bounds(self, lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lower = np.zeros(self.n_rows)

@@ -27,7 +27,7 @@ import numpy as np
 
 from layered_locomotion.centroidal.dynamics import casadi_ops
 from layered_locomotion.centroidal.mpc_base import OcpMpc
-from layered_locomotion.centroidal.nlp import NlpBuilder, NlpResult
+from layered_locomotion.centroidal.nlp import NlpBuilder, NlpResult, QuadraticForm
 from layered_locomotion.centroidal.ocp import CentroidalOcp
 from layered_locomotion.centroidal.stability import (
     adaptation_update,
@@ -40,7 +40,7 @@ from layered_locomotion_plugins.mpc.stable.config import StableMpcConfig
 
 
 LYAPUNOV_ROW_SCALE = 100.0
-"""Scale of the V̇-decrease row (its coefficients are ~1e-3..1e-1 otherwise)."""
+"""Scale the solvers see on the V̇-decrease row (its coefficients are ~1e-3..1e-1)."""
 
 
 class StableMpc(OcpMpc):
@@ -69,17 +69,19 @@ class StableMpc(OcpMpc):
         theta_hat = builder.parameter("theta_hat", 3)
         k1, k2 = casadi.DM(self.k1), casadi.DM(self.k2)
         knots = self.constrained_knots()
+        # V̇ = ½ yᵀQy in y = (z1, z2, ν): −z1ᵀk1z1 − z2ᵀk2z2 + z1ᵀz2 + z2ᵀν.
+        eye = np.eye(3)
+        self._lyapunov_form = np.block([
+            [-2 * np.diag(self.k1), eye, 0 * eye], [eye, -2 * np.diag(self.k2), eye], [0 * eye, eye, 0 * eye],
+        ])
         slack_lyapunov = slack_momentum = None
         if config.soft_constraints:
             slack_lyapunov = builder.variable("slack/lyapunov", 1, len(knots))
-            builder.constrain(slack_lyapunov, lower=0.0)
-            # The decrease row is scaled by LYAPUNOV_ROW_SCALE and its slack with
-            # it (cost weight divided by the scale): the same problem, but row
-            # coefficients of order one for the QP solvers.
-            builder.add_cost(config.slack_weight / LYAPUNOV_ROW_SCALE * casadi.sum2(slack_lyapunov))
+            builder.constrain(slack_lyapunov, lower=0.0, family="slack_bounds")
+            builder.add_cost(config.slack_weight * casadi.sum2(slack_lyapunov))
             if config.angular_momentum_constraint != "none":
                 slack_momentum = builder.variable("slack/angular_momentum", 1, len(knots))
-                builder.constrain(slack_momentum, lower=0.0)
+                builder.constrain(slack_momentum, lower=0.0, family="slack_bounds")
                 builder.add_cost(config.slack_weight * casadi.sum2(slack_momentum))
         for index, k in enumerate(knots):
             errors = tracking_errors(
@@ -87,22 +89,30 @@ class StableMpc(OcpMpc):
             )
             u_n = adaptive_feedback(errors, self.acc_ref[:, k], theta_hat, k1, k2, ops=ops)
             nu = ocp.total_force(k) - u_n
-            decrease = LYAPUNOV_ROW_SCALE * lyapunov_rate(errors, nu, k1, k2, ops=ops)
+            decrease = lyapunov_rate(errors, nu, k1, k2, ops=ops)
             if slack_lyapunov is not None:
                 decrease = decrease - slack_lyapunov[0, index]
-            builder.constrain(decrease, upper=0.0)
+            # Its coefficients are ~1e-3..1e-1: scaled, the QP sees rows of order one.
+            builder.constrain(
+                decrease, upper=0.0, family="lyapunov_decrease", scale=LYAPUNOV_ROW_SCALE,
+                quadratic_form=QuadraticForm(casadi.vertcat(errors.z1, errors.z2, nu), self._lyapunov_form),
+            )
             if config.feedback_weight > 0:
-                builder.add_cost(config.feedback_weight * casadi.sumsqr(nu))
+                builder.add_least_squares(nu, config.feedback_weight)
             following = casadi.sumsqr(ocp.angmom[:, k + 1])
             if config.angular_momentum_constraint == "contraction":
                 momentum = following - casadi.sumsqr(ocp.angmom[:, k])
+                form = QuadraticForm(
+                    casadi.vertcat(ocp.angmom[:, k + 1], ocp.angmom[:, k]), np.diag([2.0] * 3 + [-2.0] * 3)
+                )
             elif config.angular_momentum_constraint == "norm_bound":
                 momentum = following - config.angular_momentum_bound**2
+                form = QuadraticForm(ocp.angmom[:, k + 1], 2.0 * np.eye(3))
             else:
                 continue
             if slack_momentum is not None:
                 momentum = momentum - slack_momentum[0, index]
-            builder.constrain(momentum, upper=0.0)
+            builder.constrain(momentum, upper=0.0, family="angular_momentum", quadratic_form=form)
 
     # ------------------------------------------------------------------ per call
 
