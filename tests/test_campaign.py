@@ -186,14 +186,15 @@ def test_variant_overrides_reach_only_their_variant(tmp_path, base_config):
         for variant in ("stable", "nominal")
     )
     assert table1.trial_config(table1.TrialJob(stable, settings))[0].mpc.k1 == (1.0, 1.0, 10.0)
-    assert not hasattr(table1.trial_config(table1.TrialJob(nominal, settings))[0].mpc, "k1")
+    # k1 is shared (the nominal logs V̇ with it): the override does not reach the nominal.
+    assert table1.trial_config(table1.TrialJob(nominal, settings))[0].mpc.k1 == (0.1, 0.1, 0.1)
     assert settings.manifest()["variant_overrides"] == {"stable": ["mpc.k1=[1.0, 1.0, 10.0]"]}
     # Defaults: the stable MPC's quadruped gains unless other stable overrides are given.
     assert table1._variant_overrides(None) == table1.DEFAULT_VARIANT_OVERRIDES
     assert table1._variant_overrides({"stable": ("mpc.k2=[1,1,1]",), "nominal": ()})["stable"] == ("mpc.k2=[1,1,1]",)
     # A stable-only key given to every trial fails before any trial runs, naming the field.
-    with pytest.raises(ConfigError, match="k1"):
-        campaign(tmp_path / "bad", base_config, overrides=("mpc.k1=[1.0, 1.0, 10.0]",))
+    with pytest.raises(ConfigError, match="adaptation_gain"):
+        campaign(tmp_path / "bad", base_config, overrides=("mpc.adaptation_gain=10.0",))
 
 
 # ------------------------------------------------------------- store and resume

@@ -59,7 +59,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     summary = result.summary()
     summary["config"] = args.config
     if out_dir is not None:
-        write_run(out_dir, result, summary, plots=not args.no_plots, mass=config.robot.mass)
+        write_run(out_dir, result, summary, plots=not args.no_plots, mass=config.robot.mass,
+                  title=f"{config.name}: {config.mpc.kind} MPC")
     print(json.dumps(summary, indent=2))
     return 0 if result.success else 1
 

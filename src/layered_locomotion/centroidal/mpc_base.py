@@ -15,6 +15,7 @@ import numpy as np
 
 from layered_locomotion.centroidal.mpc_config import CentroidalMpcConfig
 from layered_locomotion.centroidal.nlp import CompiledNlp, NlpBuilder, NlpResult
+from layered_locomotion.centroidal.stability import adaptive_feedback, lyapunov_rate, tracking_errors
 from layered_locomotion.centroidal.ocp import GRAVITY_NORM, CentroidalOcp, OcpContact, OcpWeights, contact_schedule
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import robot_corners
@@ -87,9 +88,37 @@ class OcpMpc(CentroidalMpc):
         """Values of the parameters added in :meth:`extend`."""
         return {}
 
-    def diagnostics(self, result: NlpResult, parameters: dict[str, np.ndarray]) -> dict[str, Any]:
-        """Variant-specific values reported in ``MpcSolution.diagnostics``."""
-        return {}
+    def disturbance_estimate(self) -> np.ndarray:
+        """θ̂ per unit mass [m/s^2] used in the logged V̇ (zero unless the
+        variant estimates a disturbance)."""
+        return np.zeros(3)
+
+    def diagnostics(self, result: NlpResult, parameters: dict[str, np.ndarray], reference: Any) -> dict[str, Any]:
+        """Values reported in ``MpcSolution.diagnostics``: for every variant,
+        eq. 17 at the first knot on the solution applied, with the gains
+        ``k1``, ``k2`` and :meth:`disturbance_estimate` (the paper's Fig. 3
+        evaluates the nominal MPC the same way, with θ̂ = 0):
+        ``lyapunov_rate`` (``−z1ᵀk1z1 − z2ᵀk2z2 + z1ᵀz2 + z2ᵀν``),
+        ``feedback_force`` (``m u_n`` [N]), ``nu_force`` (``m ν`` [N]) and
+        ``theta_hat`` (``m θ̂`` [N])."""
+        k1, k2 = np.asarray(self.config.k1, float), np.asarray(self.config.k2, float)
+        errors = tracking_errors(
+            parameters["com0"], parameters["vel0"], reference.com_position[0], reference.com_velocity[0], k1
+        )
+        theta = self.disturbance_estimate()
+        feedback = adaptive_feedback(errors, reference.com_acceleration[0], theta, k1, k2)
+        total = np.zeros(3)
+        for contact in self.contacts:
+            active = parameters[f"active/{contact.name}"][0, 0]
+            for j in range(len(contact.corners)):
+                total += active * result.values[f"force/{contact.name}/{j}"][:, 0]
+        nu = total - feedback
+        return {
+            "lyapunov_rate": float(lyapunov_rate(errors, nu, k1, k2)),
+            "feedback_force": self.mass * feedback,
+            "nu_force": self.mass * nu,
+            "theta_hat": self.mass * theta,
+        }
 
     # ------------------------------------------------------------------ solve
 
@@ -158,9 +187,11 @@ class OcpMpc(CentroidalMpc):
         result = self.nlp.solve(parameters, initial_x=initial, lam_g=lam_g)
         self._last_result = result
         self._last_result_time = time
-        return self._to_solution(result, parameters, tick=tick)
+        return self._to_solution(result, parameters, reference, tick=tick)
 
-    def _to_solution(self, result: NlpResult, parameters: dict[str, np.ndarray], *, tick: int) -> MpcSolution:
+    def _to_solution(
+        self, result: NlpResult, parameters: dict[str, np.ndarray], reference: Any, *, tick: int
+    ) -> MpcSolution:
         mass = self.mass
         values = result.values
         corner_forces, positions, footholds = {}, {}, {}
@@ -181,7 +212,7 @@ class OcpMpc(CentroidalMpc):
             com_velocity=values["vel"].T.copy(),
             angular_momentum=mass * values["angmom"].T,
             stats=result.stats,
-            diagnostics=self.diagnostics(result, parameters),
+            diagnostics=self.diagnostics(result, parameters, reference),
         )
 
 

@@ -115,6 +115,11 @@ class CentroidalMpcConfig(LayerConfig):
         feasibility_tolerance: largest constraint violation of a successful
             solve, for every solver (m, m/s, per unit mass; the V̇ row in
             its own units).
+        k1, k2: diagonal gains [1/s] of the paper's coordinates change and
+            feedback (``z2 = k1 z1 + ż1``, ``u_n``). The stable MPC controls
+            with them; every variant logs V̇ of eq. 17 with them
+            (``MpcSolution.diagnostics``), so one value serves both variants of
+            a config. Defaults: the humanoid experiments' (Fig. 1).
     """
 
     horizon_knots: PositiveInt = 12
@@ -130,6 +135,8 @@ class CentroidalMpcConfig(LayerConfig):
     formulation: Literal["knots", "condensed"] = "knots"
     max_placements: PositiveInt = 2
     feasibility_tolerance: PositiveFloat = 1e-6
+    k1: Vector3 = (0.1, 0.1, 0.1)
+    k2: Vector3 = (0.5, 0.5, 0.5)
 
     @model_validator(mode="after")
     def _check_box(self) -> "CentroidalMpcConfig":

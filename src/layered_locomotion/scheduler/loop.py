@@ -39,6 +39,7 @@ from layered_locomotion.interfaces import (
 from layered_locomotion.messages import RobotState, WbcCommand
 from layered_locomotion.registry import LAYERS
 from layered_locomotion.scheduler.holds import Hold
+from layered_locomotion.scheduler.mpc_solves import MpcSolveLog, constraint_summary
 from layered_locomotion.scheduler.recorder import Recorder
 
 ProgressCallback = Callable[[int, int], None]
@@ -62,6 +63,8 @@ class RunResult:
         fallbacks: layer -> number of solver failures handled by a fallback.
         solve_times_s: layer -> list of wall-clock step durations [s].
         log: recorded time series (name -> array, first axis is time).
+        mpc_solves: one row per MPC call: residuals, convergence and the
+            stability quantities (:mod:`~layered_locomotion.scheduler.mpc_solves`).
     """
 
     success: bool
@@ -75,6 +78,7 @@ class RunResult:
     fallbacks: dict[str, int]
     solve_times_s: dict[str, list[float]]
     log: dict[str, np.ndarray] = field(repr=False)
+    mpc_solves: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     @property
     def real_time_factor(self) -> float:
@@ -102,6 +106,7 @@ class RunResult:
             "call_counts": dict(self.call_counts),
             "fallbacks": dict(self.fallbacks),
             "median_solve_ms": self.median_solve_ms(),
+            "mpc_constraints": constraint_summary(self.mpc_solves),
         }
 
 
@@ -143,6 +148,7 @@ class Stack:
         counts = {layer: 0 for layer in LAYERS}
         fallbacks = {layer: 0 for layer in LAYERS}
         solve_times: dict[str, list[float]] = {layer: [] for layer in LAYERS}
+        mpc_solves = MpcSolveLog()
         error: str | None = None
         fell = False
         tick = 0
@@ -178,6 +184,7 @@ class Stack:
                         if solution.fallback:
                             fallbacks["mpc"] += 1
                         mpc_hold.put(solution, tick=tick)
+                        mpc_solves.record(solution, time=now)
                     except SolverError:
                         fallbacks["mpc"] += 1  # keep holding the previous output
                 if (
@@ -233,6 +240,7 @@ class Stack:
             fallbacks=fallbacks,
             solve_times_s=solve_times,
             log=recorder.arrays(),
+            mpc_solves=mpc_solves.arrays(),
         )
 
 

@@ -21,7 +21,8 @@ class StableMpcConfig(CentroidalMpcConfig):
     (docs/mpc.md, "Quadruped").
 
     Attributes:
-        k1, k2: diagonal gains of the coordinates change and feedback [1/s].
+        k1, k2: (shared with every centroidal MPC, see ``CentroidalMpcConfig``)
+            the gains of the coordinates change and feedback [1/s].
         stability_knots: ``first`` enforces the stability constraints at the
             first predicted step only; ``horizon`` at every knot.
         angular_momentum_constraint: ``contraction`` (‖η(k+1)‖ <= ‖η(k)‖),
@@ -41,8 +42,6 @@ class StableMpcConfig(CentroidalMpcConfig):
     """
 
     kind: Literal["stable"] = "stable"
-    k1: Vector3 = (0.1, 0.1, 0.1)
-    k2: Vector3 = (0.5, 0.5, 0.5)
     stability_knots: Literal["first", "horizon"] = "horizon"
     angular_momentum_constraint: Literal["contraction", "norm_bound", "none"] = "norm_bound"
     angular_momentum_bound: PositiveFloat = 0.3

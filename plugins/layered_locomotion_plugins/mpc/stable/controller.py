@@ -53,6 +53,7 @@ class StableMpc(OcpMpc):
         self.k1 = np.asarray(config.k1, dtype=float)
         self.k2 = np.asarray(config.k2, dtype=float)
         self.theta_hat = np.zeros(3)  # per unit mass [m/s^2]
+        self._estimate_used = np.zeros(3)  # θ̂ of the last solve's constraints
         self._last_adaptation_time: float | None = None
         super().__init__(config, context)
 
@@ -140,6 +141,7 @@ class StableMpc(OcpMpc):
                 gain=self.config.adaptation_gain,
             )
         self._last_adaptation_time = time
+        self._estimate_used = self.theta_hat.copy()
         return {
             "disturbance": self.theta_hat.copy() if self.config.predict_with_estimate else np.zeros(3),
             "vel_ref": reference.com_velocity.T,
@@ -147,27 +149,12 @@ class StableMpc(OcpMpc):
             "theta_hat": self.theta_hat.copy(),
         }
 
-    def diagnostics(self, result: NlpResult, parameters: dict[str, np.ndarray]) -> dict[str, Any]:
-        values = result.values
-        errors = tracking_errors(
-            values["com"][:, 0],
-            values["vel"][:, 0],
-            parameters["com_ref"][:, 0],
-            parameters["vel_ref"][:, 0],
-            self.k1,
-        )
-        u_n = adaptive_feedback(
-            errors, parameters["acc_ref"][:, 0], parameters["theta_hat"], self.k1, self.k2
-        )
-        total = np.zeros(3)
-        for contact in self.contacts:
-            active = parameters[f"active/{contact.name}"][0, 0]
-            for j in range(len(contact.corners)):
-                total += active * values[f"force/{contact.name}/{j}"][:, 0]
-        nu = total - u_n
-        return {
-            "theta_hat": self.mass * parameters["theta_hat"],
-            "feedback_force": self.mass * u_n,
-            "nu_force": self.mass * nu,
-            "lyapunov_rate": float(lyapunov_rate(errors, nu, self.k1, self.k2)),
-        }
+    def disturbance_estimate(self) -> np.ndarray:
+        return self._estimate_used
+
+    def diagnostics(self, result: NlpResult, parameters: dict[str, np.ndarray], reference) -> dict[str, Any]:
+        out = super().diagnostics(result, parameters, reference)
+        for name in ("slack/lyapunov", "slack/angular_momentum"):
+            if name in result.values:
+                out[name.replace("/", "_") + "_max"] = float(np.max(result.values[name], initial=0.0))
+        return out
