@@ -1,19 +1,24 @@
-"""MPC solvers against IPOPT on the same recorded Fig. 1 problems, in one run.
+"""MPC solvers against IPOPT on the same recorded problems, in one run.
 
-1. Runs the Fig. 1 closed loop (case a: N = 12, Δ = 0.1 s) with IPOPT for each
-   variant, recording every call's parameters and initial guess (a wrapper on
-   ``CompiledNlp.solve``) with IPOPT's optimum.
-2. Replays the recorded problems with each solver configuration (multipliers
-   carried from call to call, as the MPC does) and reports per solver: median
-   and p95 solve time [ms], median iterations, relative cost gap to IPOPT's
-   optimum (median and max |.|), the largest constraint violation, the largest
-   primal difference to IPOPT, failures, and the median speed-up vs IPOPT.
-3. ``--closed-loop``: the Fig. 1 experiment (three cases, both variants) with
-   the fast solver: success per case and median MPC solve times.
+1. Records the MPC's inputs (measured state, plan, time) of four closed
+   loops: the trot stack (configs/aliengo_trot.yaml, stable; and
+   configs/aliengo_table1.yaml with the nominal MPC), with the MPC at
+   ``--trot-rate`` Hz for ``--trot-seconds``, and the Fig. 1 stacks
+   (configs/fig1_stable.yaml, configs/fig1_nominal.yaml) for ``--fig1-seconds``.
+2. Replays each sequence through every solver path, each with a fresh MPC
+   that warm-starts from its own previous solution as in closed loop (the
+   parameters, θ̂ included, depend only on the recorded states, so every
+   solver sees the same problems).
+3. Reports per problem set and solver: median and p99 solve time [ms]
+   (solver only), ``converged_fraction`` (the solver converged and every
+   constraint holds to ``mpc.feasibility_tolerance``), ``max_violation``
+   (largest constraint residual, problem units), ``cost_gap_rel_max`` and
+   ``_p99`` (relative to IPOPT's optimum on the knot formulation; over the
+   problems both solved), iterations.
 
-    python benchmarks/mpc_solvers.py [--seconds 10] [--closed-loop] [--fast sqp_rti]
+    taskset -c 1 python benchmarks/mpc_solvers.py --json mpc_solvers.json
 
-Times are wall-clock on this machine; pin with ``taskset -c 1`` on a quiet machine.
+Times are wall-clock: pin to one core on a quiet machine; compare within one run.
 """
 
 from __future__ import annotations
@@ -27,146 +32,132 @@ from typing import Any
 
 import numpy as np
 
-from layered_locomotion.centroidal import nlp as nlp_module
+from layered_locomotion.centroidal import mpc_base
+from layered_locomotion.config import load_config
 from layered_locomotion.exceptions import SolverError
-from layered_locomotion.experiments.fig1 import CASES, Fig1Job, base_config, run_case
+from layered_locomotion.scheduler import build_stack
+from layered_locomotion.scheduler.loop import build_layer
 
+FAST = ["mpc.formulation=condensed", "mpc.sqp.qp_solver=active_set", "mpc.sqp.hessian=exact"]
 SOLVERS: dict[str, list[str]] = {
-    "ipopt": [],
-    "sqp_rti": ["mpc.solver=sqp_rti"],  # PIQP, line search
-    "sqp_rti_full_step": ["mpc.solver=sqp_rti", "mpc.sqp.line_search=false"],
-    "sqp_rti_proxqp": ["mpc.solver=sqp_rti", "mpc.sqp.qp_solver=proxqp"],
-    "sqp_rti_osqp": ["mpc.solver=sqp_rti", "mpc.sqp.qp_solver=osqp"],
-    "sqp_converged": ["mpc.solver=sqp", "mpc.sqp.max_iterations=30", "mpc.sqp.tolerance=1.0e-7",
-                      "mpc.sqp.qp_options={eps_abs: 1.0e-9, eps_rel: 1.0e-9}"],
-    "sqpmethod_casadi": ["mpc.solver=sqpmethod",
-                         "mpc.solver_options={qpsol: proxqp, print_time: false, print_header: false, "
-                         "print_iteration: false, print_status: false, max_iter: 30, "
-                         "qpsol_options: {error_on_fail: false}}"],
+    "ipopt": ["mpc.solver=ipopt", "mpc.formulation=knots"],
+    "ipopt_condensed": ["mpc.solver=ipopt", "mpc.formulation=condensed"],
+    "sqp_rti_piqp_knots": ["mpc.solver=sqp_rti", "mpc.formulation=knots", "mpc.sqp.qp_solver=piqp"],
+    "sqp_dense": [*FAST, "mpc.solver=sqp", "mpc.sqp.max_iterations=20"],
+    "sqp_rti_dense": [*FAST, "mpc.solver=sqp_rti"],
 }
+DEFAULT_FAST_SOLVER = "sqp_dense"
 
 
-def _stack(variant: str, overrides: list[str], seconds: float):
-    from layered_locomotion.config.stack import apply_overrides, config_from_dict
-    from layered_locomotion.scheduler import build_stack
-
-    horizon, knot_dt = CASES["a"]
-    data = apply_overrides(base_config(variant, horizon, knot_dt), [f"schedule.duration_s={seconds}", *overrides])
-    return build_stack(config_from_dict(data))
-
-
-def record(variant: str, seconds: float) -> list[dict[str, Any]]:
-    """IPOPT closed loop; every call's parameters, initial guess and optimum."""
-    records: list[dict[str, Any]] = []
-    original = nlp_module.CompiledNlp.solve
-
-    def recording(self, parameters, *, initial_x, lam_g=None, lam_x=None):
-        result = original(self, parameters, initial_x=initial_x, lam_g=lam_g, lam_x=lam_x)
-        records.append({
-            "parameters": {k: np.array(v, copy=True) for k, v in parameters.items()},
-            "initial_x": np.array(initial_x, copy=True),
-            "x": result.x.copy(),
-            "cost": result.stats.cost,
-            "time_ms": 1e3 * result.stats.solve_time_s,
-            "iterations": result.stats.iterations,
-        })
-        return result
-
-    nlp_module.CompiledNlp.solve = recording
-    try:
-        _stack(variant, [], seconds).run()
-    finally:
-        nlp_module.CompiledNlp.solve = original
-    return records
-
-
-def violation(nlp, x: np.ndarray, parameters) -> float:
-    import casadi
-
-    problem = nlp.problem
-    g = casadi.Function("g", [problem["x"], problem["p"]], [problem["g"]])
-    values = np.asarray(g(x, nlp.pack_parameters(parameters))).ravel()
-    return float(max(np.max(nlp.lbg - values, initial=0.0), np.max(values - nlp.ubg, initial=0.0)))
-
-
-def replay(variant: str, overrides: list[str], records: list[dict[str, Any]]) -> dict[str, Any]:
-    nlp = _stack(variant, overrides, 1.0).mpc.nlp
-    times, iterations, gaps, violations, differences, speedups = [], [], [], [], [], []
-    failures = 0
-    lam_g = None
-    for item in records:
-        try:
-            result = nlp.solve(item["parameters"], initial_x=item["initial_x"], lam_g=lam_g if nlp.uses_duals else None)
-        except SolverError:
-            failures += 1
-            continue
-        lam_g = result.lam_g
-        times.append(1e3 * result.stats.solve_time_s)
-        iterations.append(result.stats.iterations)
-        gaps.append((result.stats.cost - item["cost"]) / abs(item["cost"]))
-        violations.append(violation(nlp, result.x, item["parameters"]))
-        differences.append(float(np.max(np.abs(result.x - item["x"]))))
-        speedups.append(item["time_ms"] / times[-1])
-    if not times:
-        return {"failures": failures, "solves": len(records)}
+def problem_sets(args) -> dict[str, tuple[str, list[str]]]:
+    trot = [f"schedule.duration_s={args.trot_seconds}", f"schedule.rates.mpc={args.trot_rate}"]
+    fig1 = [f"schedule.duration_s={args.fig1_seconds}"]
     return {
-        "solves": len(records),
-        "failures": failures,
-        "median_ms": float(np.median(times)),
-        "p95_ms": float(np.percentile(times, 95)),
-        "iterations_median": float(np.median(iterations)),
-        "cost_gap_median": float(np.median(gaps)),
-        "cost_gap_max_abs": float(np.max(np.abs(gaps))),
-        "max_constraint_violation": float(np.max(violations)),
-        "max_primal_difference": float(np.max(differences)),
-        "speedup_vs_ipopt_median": float(np.median(speedups)),
+        "trot_stable": ("configs/aliengo_trot.yaml", trot),
+        "trot_nominal": ("configs/aliengo_table1.yaml", [*trot, "mpc.kind=nominal"]),
+        "fig1_stable": ("configs/fig1_stable.yaml", fig1),
+        "fig1_nominal": ("configs/fig1_nominal.yaml", fig1),
     }
 
 
-def closed_loop(solver_overrides: list[str]) -> list[dict[str, Any]]:
+def record(config_path: str, overrides: list[str]) -> list[tuple]:
+    """The closed loop's MPC inputs, in call order."""
+    calls: list[tuple] = []
+    original = mpc_base.OcpMpc.solve
+
+    def recording(self, state, plan, *, tick, time):
+        calls.append((state, plan, tick, time))
+        return original(self, state, plan, tick=tick, time=time)
+
+    mpc_base.OcpMpc.solve = recording
+    try:
+        build_stack(load_config(config_path, overrides=overrides)).run()
+    finally:
+        mpc_base.OcpMpc.solve = original
+    return calls
+
+
+def replay(config_path: str, overrides: list[str], calls: list[tuple]) -> dict[str, Any]:
+    mpc = build_layer(load_config(config_path, overrides=overrides), "mpc")
+    mpc.reset(initial_state=calls[0][0])
     rows = []
-    for variant in ("nominal", "stable"):
-        for case in CASES:
-            began = time.perf_counter()
-            row = run_case(Fig1Job(case, variant, tuple(solver_overrides)))["row"]
-            rows.append({
-                "variant": variant, "case": case, "success": row["success"],
-                "mpc_solve_ms_median": row["mpc_solve_ms_median"], "mpc_failures": row["mpc_failures"],
-                "wall_s": time.perf_counter() - began,
-            })
-    return rows
+    for state, plan, tick, now in calls:
+        try:
+            stats = mpc.solve(state, plan, tick=tick, time=now).stats
+            rows.append((stats.solve_time_s * 1e3, stats.success, stats.max_violation, stats.cost, stats.iterations))
+        except SolverError:
+            rows.append((np.nan, False, np.nan, np.nan, 0))
+    return {"mpc": mpc, "rows": np.array(rows, dtype=float)}
+
+
+def summarise(rows: np.ndarray, reference: np.ndarray | None) -> dict[str, Any]:
+    times, success, violation, cost, iterations = rows.T
+    solved = np.isfinite(times)
+    out: dict[str, Any] = {
+        "median_ms": float(np.median(times[solved])) if solved.any() else None,
+        "p99_ms": float(np.percentile(times[solved], 99)) if solved.any() else None,
+        "converged_fraction": float(np.mean(success > 0.5)),
+        "failures": int(np.sum(~solved)),
+        "max_violation": float(np.nanmax(violation)) if solved.any() else None,
+        "iterations_median": float(np.median(iterations[solved])) if solved.any() else None,
+    }
+    if reference is not None:
+        both = solved & np.isfinite(reference)
+        gap = np.abs(cost[both] - reference[both]) / np.maximum(np.abs(reference[both]), 1e-9)
+        out["cost_gap_rel_max"] = float(np.max(gap)) if gap.size else None
+        out["cost_gap_rel_p99"] = float(np.percentile(gap, 99)) if gap.size else None
+        out["within_targets_fraction"] = float(np.mean(
+            (success[both] > 0.5) & (violation[both] <= 1e-5) & (gap <= 1e-3)
+        )) if gap.size else None
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds recorded per variant")
+    parser.add_argument("--json", help="write the results to this file")
+    parser.add_argument("--trot-seconds", type=float, default=3.0)
+    parser.add_argument("--trot-rate", type=int, default=100, help="MPC rate of the recorded trot [Hz]")
+    parser.add_argument("--fig1-seconds", type=float, default=10.0)
     parser.add_argument("--solvers", nargs="*", default=list(SOLVERS), choices=list(SOLVERS))
-    parser.add_argument("--closed-loop", action="store_true", help="also run the Fig. 1 cases with --fast")
-    parser.add_argument("--fast", default="sqp_rti", choices=list(SOLVERS))
+    parser.add_argument("--problems", nargs="*", default=None, help="problem sets (default: all four)")
     args = parser.parse_args()
+    if "ipopt" not in args.solvers:
+        args.solvers.insert(0, "ipopt")
     output: dict[str, Any] = {
+        "default_fast_solver": DEFAULT_FAST_SOLVER,
         "machine": platform.processor() or platform.machine(),
-        "load_average": os.getloadavg(),
         "affinity": sorted(os.sched_getaffinity(0)),
+        "load_average_start": os.getloadavg(),
+        "solver_overrides": {name: SOLVERS[name] for name in args.solvers},
+        "problems": {},
     }
-    for variant in ("nominal", "stable"):
-        records = record(variant, args.seconds)
-        ipopt = {"solves": len(records),
-                 "recorded_median_ms": float(np.median([r["time_ms"] for r in records])),
-                 "recorded_iterations_median": float(np.median([r["iterations"] for r in records]))}
-        results = {"ipopt_recorded": ipopt}
-        for name in args.solvers:
-            results[name] = replay(variant, SOLVERS[name], records)
-        base = results.get("ipopt", {}).get("median_ms")
-        if base:
-            for name in args.solvers:
-                if "median_ms" in results[name]:
-                    results[name]["ratio_ipopt_median_over_this"] = base / results[name]["median_ms"]
-        output[variant] = results
-        print(json.dumps({variant: results}, indent=2), flush=True)
-    if args.closed_loop:
-        output["closed_loop"] = {"solver": args.fast, "rows": closed_loop(SOLVERS[args.fast])}
-        print(json.dumps({"closed_loop": output["closed_loop"]}, indent=2), flush=True)
+    for name, (config_path, overrides) in problem_sets(args).items():
+        if args.problems and name not in args.problems:
+            continue
+        began = time.perf_counter()
+        calls = record(config_path, overrides)
+        print(f"{name}: recorded {len(calls)} problems in {time.perf_counter() - began:.0f} s", flush=True)
+        entry: dict[str, Any] = {"config": config_path, "overrides": overrides, "problems": len(calls), "solvers": {}}
+        reference = None
+        for solver in args.solvers:
+            result = replay(config_path, [*overrides, *SOLVERS[solver]], calls)
+            rows = result["rows"]
+            if solver == "ipopt":
+                reference = rows[:, 3]
+            if solver == DEFAULT_FAST_SOLVER or "variables" not in entry:
+                entry["variables"] = result["mpc"].nlp.n_x
+                entry["constraints"] = result["mpc"].nlp.n_g
+            entry.setdefault("sizes", {})[solver] = {"variables": result["mpc"].nlp.n_x, "constraints": result["mpc"].nlp.n_g}
+            entry["solvers"][solver] = summarise(rows, None if solver == "ipopt" else reference)
+            summary = entry["solvers"][solver]
+            print(f"  {solver:20s} median {summary['median_ms']:8.2f} ms  p99 {summary['p99_ms']:8.2f} ms  "
+                  f"converged {summary['converged_fraction']:.3f}  max violation {summary['max_violation']:.1e}  "
+                  f"cost gap max {summary.get('cost_gap_rel_max') or 0:.1e}", flush=True)
+        output["problems"][name] = entry
+    output["load_average_end"] = os.getloadavg()
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump(output, handle, indent=2)
     print(json.dumps(output))
 
 

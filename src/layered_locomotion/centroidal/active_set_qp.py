@@ -172,6 +172,10 @@ class _GoldfarbIdnani:
         """Set ``d, u`` to the minimiser with ``rows`` active; False if the
         rows are dependent."""
         if not rows:
+            self.active, self.u = [], np.zeros(0)
+            self.columns = np.zeros((len(self.d), 0))
+            self._refactor()
+            self.d = -self._hinv_g
             return True
         normals = np.array([self._normal(r, s) for r, s in rows]).T
         bounds = np.array([self._bound(r, s) for r, s in rows])
@@ -198,11 +202,12 @@ class _GoldfarbIdnani:
                     raise np.linalg.LinAlgError("dependent equality rows")
                 return
             inequality = np.array([not self.equality[r] for r, _ in self.active], bool)
-            wrong = np.flatnonzero(inequality & (self.u < 0))
-            if wrong.size == 0:
+            wrong = inequality & (self.u < 0)
+            if not np.any(wrong):
                 return
-            worst = wrong[np.argmin(self.u[wrong])]
-            candidates = [c for i, c in enumerate(self.active) if i != worst]
+            # Drop every row of the wrong sign at once (each one found later
+            # would cost a factorisation); the loop repeats if new ones appear.
+            candidates = [c for c, bad in zip(self.active, wrong) if not bad]
 
     # ---------------------------------------------------------------- main loop
 

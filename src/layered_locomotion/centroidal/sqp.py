@@ -241,7 +241,7 @@ class SqpSolver:
             x += step
             self._lam_qp = lam_qp
             lam = self.layout.duals_from_qp(lam_qp)
-            if settings.max_iterations > 1 and np.max(np.abs(step), initial=0.0) <= settings.tolerance:
+            if np.max(np.abs(step), initial=0.0) <= settings.tolerance:
                 violation = accepted[1] if accepted is not None else self._violation(x, p)[1]
                 if violation <= self.feasibility_tolerance:
                     status = "converged"
