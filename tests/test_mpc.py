@@ -124,7 +124,9 @@ class GlitchingSim(CentroidalSimulator):
         return state
 
 
-def test_loop_survives_real_solver_failures_and_counts_them():
+def test_loop_holds_the_last_finite_measurement_and_counts_it():
+    # Two NaN measurements: without the hold IPOPT fails on them (Invalid_Number,
+    # see the test above); the loop gives every layer the previous measurement.
     config = config_from_dict({
         "planner": {"kind": "footsteps", "footsteps": "builtin:stand"},
         "mpc": {"kind": "nominal", "horizon_knots": 5, "knot_dt": 0.1},
@@ -137,7 +139,8 @@ def test_loop_survives_real_solver_failures_and_counts_them():
     stack = Stack(config=config, planner=built.planner, mpc=built.mpc, wbc=built.wbc, sim=sim)
     result = stack.run()
     assert result.completed and result.success
-    assert result.fallbacks["mpc"] == 2
+    assert result.fallbacks["mpc"] == 0
+    assert result.held_measurements == {"planner": 2, "mpc": 2, "wbc": 2}
     assert result.call_counts["mpc"] == 8
-    assert result.summary()["fallbacks"]["mpc"] == 2
+    assert result.summary()["held_measurements"]["mpc"] == 2
     assert np.abs(result.log["com"][-1, 2] - 0.53) < 0.01

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -11,12 +12,24 @@ from pathlib import Path
 from layered_locomotion.exceptions import ConfigError, LayeredLocomotionError
 
 
-def _cmd_validate(args: argparse.Namespace) -> int:
+def _load_checked(args: argparse.Namespace, extra: tuple[str, ...] = ()):
+    """The config of ``args``, validated and checked short of running."""
     from layered_locomotion.config import load_config
+    from layered_locomotion.config.checks import check_config
 
-    config = load_config(args.config, overrides=args.set)
+    config = load_config(args.config, overrides=[*args.set, *extra])
+    check_config(config)
+    return config
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    config = _load_checked(args)
+    from layered_locomotion.registry import LAYERS
+
+    periods = ", ".join(f"{layer} {config.schedule.period_ticks(layer)}" for layer in LAYERS)
     print(f"{args.config}: valid ({config.name}: planner={config.planner.kind}, mpc={config.mpc.kind}, "
-          f"wbc={config.wbc.kind}, sim={config.sim.kind})")
+          f"wbc={config.wbc.kind}, sim={config.sim.kind}; periods in ticks of "
+          f"{config.schedule.base_dt * 1e3:g} ms: {periods})")
     return 0
 
 
@@ -40,26 +53,58 @@ def _progress_bar(done: int, total: int) -> None:
         print(file=sys.stderr)
 
 
+def _unwritable_reason(path: Path) -> str | None:
+    """Why a file cannot be created at ``path`` (None if it can, as far as can be told)."""
+    if path.is_dir():
+        return "is a directory"
+    folder = path.parent
+    while not folder.exists():  # the first existing ancestor must let us create the rest
+        folder = folder.parent
+    if not folder.is_dir():
+        return f"{folder} is not a directory"
+    if not os.access(folder, os.W_OK | os.X_OK) or str(folder.resolve()).startswith(("/proc", "/sys")):
+        return f"{folder} is not writable"
+    return None
+
+
+def _prepare_out(out: str, config_text: str) -> Path:
+    """Create ``--out`` and write ``config.yaml`` in it, before the run."""
+    out_dir = Path(out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"--out {out!r} is a file, not a directory")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "config.yaml").write_text(config_text)
+    except OSError as error:
+        raise ConfigError(f"--out {out!r}: cannot write there ({error.strerror or error})") from None
+    return out_dir
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
-    from layered_locomotion.config import dump_config, load_config
+    from layered_locomotion.config import dump_config
     from layered_locomotion.output import write_run
     from layered_locomotion.scheduler import build_stack
 
-    config = load_config(args.config, overrides=args.set)
+    config = _load_checked(args)
     if args.video:
         if "video_path" not in type(config.sim).model_fields:
             raise ConfigError(f"sim kind {config.sim.kind!r} does not record video", path="sim.kind")
-        config = load_config(args.config, overrides=[*args.set, f"sim.video_path={args.video}"])
-    out_dir = Path(args.out) if args.out else None
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "config.yaml").write_text(dump_config(config))
+        reason = _unwritable_reason(Path(args.video))
+        if reason is None:
+            config = _load_checked(args, (f"sim.video_path={json.dumps(args.video)}",))
+        else:
+            print(f"warning: --video {args.video!r}: {reason}; running without video", file=sys.stderr)
+    out_dir = _prepare_out(args.out, dump_config(config)) if args.out else None
     stack = build_stack(config)
     result = stack.run(progress=None if args.quiet else _progress_bar)
     summary = result.summary()
     summary["config"] = args.config
     if out_dir is not None:
-        write_run(out_dir, result, summary, plots=not args.no_plots, mass=config.robot.mass)
+        try:
+            write_run(out_dir, result, summary, plots=not args.no_plots, mass=config.robot.mass)
+        except OSError as error:
+            print(json.dumps(summary, indent=2))
+            raise LayeredLocomotionError(f"--out {args.out!r}: writing the results failed ({error})") from None
     print(json.dumps(summary, indent=2))
     return 0 if result.success else 1
 

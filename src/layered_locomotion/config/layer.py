@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
@@ -12,12 +12,15 @@ from pydantic import BaseModel, ConfigDict
 if TYPE_CHECKING:
     from layered_locomotion.config.robot import RobotConfig
     from layered_locomotion.config.scenario import ScenarioConfig
+    from layered_locomotion.config.stack import StackConfig
 
 
 class StrictModel(BaseModel):
-    """Pydantic model that rejects unknown keys and is immutable."""
+    """Pydantic model that rejects unknown keys, NaN and ±inf in every float
+    field (a NaN speed or push would otherwise run and fail silently), and is
+    immutable."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class LayerConfig(StrictModel):
@@ -30,9 +33,21 @@ class LayerConfig(StrictModel):
 
     kind: str
 
+    applies_scenario: ClassVar[frozenset[str]] = frozenset()
+    """Simulators: the ``scenario`` entries this backend applies (``"pushes"``,
+    ``"payload"``, ``"terrain"``, ``"ground"``, ``"com_force"``). A stack whose
+    scenario sets an entry its simulator does not apply is refused at validation,
+    never ignored silently."""
+
     @abstractmethod
     def build(self, context: "BuildContext") -> Any:
         """Construct the layer implementation."""
+
+    def check(self, stack: "StackConfig", *, layer: str) -> None:
+        """Checks that need more than this config (e.g. the loaded robot), run by
+        ``validate`` and before a stack is built; raise
+        :class:`~layered_locomotion.exceptions.ConfigError` with the field path.
+        ``layer`` is the stack field holding this config. May import heavy modules."""
 
 
 @dataclass(frozen=True)

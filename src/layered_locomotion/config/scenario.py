@@ -25,6 +25,11 @@ class PushConfig(StrictModel):
     duration_s: PositiveFloat
     body: str | None = None
 
+    def is_active(self, time: float) -> bool:
+        """Whether the push acts at ``time`` [s]."""
+        # A nanosecond of tolerance: times are tick * dt, not exact decimals.
+        return self.start_s - 1e-9 <= time < self.start_s + self.duration_s - 1e-9
+
 
 class PayloadConfig(StrictModel):
     """A point-like mass rigidly attached to a body, unknown to the controllers.
@@ -110,15 +115,82 @@ TerrainConfig = Annotated[
 ]
 
 
+class GroundConfig(StrictModel):
+    """Properties of the ground (floor and terrain) in the simulator.
+
+    Attributes:
+        friction: sliding friction coefficient of the ground; ``None``: the robot
+            description's ``friction``. It is the world's, not the controllers'
+            assumed μ (that stays the robot description's, or ``mpc.friction``).
+    """
+
+    friction: PositiveFloat | None = None
+
+
+class MeasurementNoiseConfig(StrictModel):
+    """Standard deviations of Gaussian noise added to what the controllers
+    measure (the simulator's state and the recorded log stay exact).
+
+    Attributes:
+        com_position: on the CoM position [m] (and the base position).
+        com_velocity: on the CoM velocity [m/s] (linear momentum / mass, and the base velocity).
+        angular_momentum: on the angular momentum per unit mass [m²/s].
+        joint_position: on the joint angles [rad].
+        joint_velocity: on the joint velocities [rad/s].
+    """
+
+    com_position: NonNegativeFloat = 0.0
+    com_velocity: NonNegativeFloat = 0.0
+    angular_momentum: NonNegativeFloat = 0.0
+    joint_position: NonNegativeFloat = 0.0
+    joint_velocity: NonNegativeFloat = 0.0
+
+
+class FaultsConfig(StrictModel):
+    """Faults injected by the scheduler, drawn from a generator seeded by
+    ``schedule.seed`` (a stream of its own: adding faults leaves the terrain and
+    the layers' draws unchanged).
+
+    Attributes:
+        mpc_failure_probability: chance that an MPC call fails; the loop then
+            applies the solver-failure fallback (keeps the held solution) and
+            counts it in ``fallbacks.mpc``.
+        wbc_failure_probability: the same for the whole-body controller
+            (the held command stays applied).
+        mpc_latency_ticks: extra ticks before an MPC solution is used, on top
+            of ``schedule.delay_ticks.mpc``.
+        measurement_nan_probability: chance per sim step that the measured state
+            is NaN; layers then get the last finite measurement (counted in
+            ``held_measurements``).
+        measurement_noise: noise on the measured state.
+    """
+
+    mpc_failure_probability: float = Field(0.0, ge=0.0, le=1.0)
+    wbc_failure_probability: float = Field(0.0, ge=0.0, le=1.0)
+    mpc_latency_ticks: NonNegativeInt = 0
+    measurement_nan_probability: float = Field(0.0, ge=0.0, le=1.0)
+    measurement_noise: MeasurementNoiseConfig = Field(default_factory=MeasurementNoiseConfig)
+
+    @property
+    def noisy(self) -> bool:
+        return any(value > 0.0 for value in self.measurement_noise.model_dump().values())
+
+
 class ScenarioConfig(StrictModel):
     """What the world does to the robot.
 
     Attributes:
         com_force: constant force on the CoM [N], world frame, unknown to the controllers.
         com_force_start_s: time the force is switched on [s].
-        pushes: force pulses on bodies (full-body simulators).
+        pushes: force pulses on bodies (the reduced simulator applies them to
+            the CoM, so their ``body`` must be ``None`` there).
         payload: an unmodelled mass attached to the robot (full-body simulators).
         terrain: the ground (full-body simulators).
+        ground: ground properties (full-body simulators).
+        faults: failures, latency and measurement corruption injected by the scheduler.
+
+    A simulator that does not apply an entry that is set refuses the config
+    (``LayerConfig.applies_scenario``).
     """
 
     com_force: Vector3 = (0.0, 0.0, 0.0)
@@ -126,3 +198,20 @@ class ScenarioConfig(StrictModel):
     pushes: list[PushConfig] = Field(default_factory=list)
     payload: PayloadConfig | None = None
     terrain: TerrainConfig = Field(default_factory=FlatTerrain)
+    ground: GroundConfig = Field(default_factory=GroundConfig)
+    faults: FaultsConfig = Field(default_factory=FaultsConfig)
+
+    def entries_set(self) -> list[str]:
+        """The simulator-applied entries that differ from "nothing happens"."""
+        entries = []
+        if any(self.com_force):
+            entries.append("com_force")
+        if self.pushes:
+            entries.append("pushes")
+        if self.payload is not None:
+            entries.append("payload")
+        if self.terrain.kind != "flat":
+            entries.append("terrain")
+        if self.ground.friction is not None:
+            entries.append("ground")
+        return entries

@@ -25,3 +25,8 @@ class SimulationBackend(ABC):
 
     def close(self) -> None:
         """Release resources (viewers, renderers)."""
+
+    def warning_counts(self) -> dict[str, int]:
+        """Warnings the simulator raised during the run, name -> count (only the
+        ones that occurred); the run's result and ``summary.json`` report them."""
+        return {}

@@ -174,7 +174,13 @@ class RobotDescription(_Frozen):
         default=1.0,
         gt=0.0,
         description="Foot/ground Coulomb friction coefficient assumed by controllers; also set "
-        "as the sliding friction of the floor and of the contact geoms in MuJoCo.",
+        "as the sliding friction of the floor and of the contact geoms in MuJoCo, unless the "
+        "scenario sets the ground's (scenario.ground.friction).",
+    )
+    ground_contact_bodies: tuple[str, ...] = Field(
+        default=(),
+        description="MuJoCo bodies besides the contacts' that may touch the ground without it "
+        "counting as a fall (e.g. shins that brush the floor in a stance).",
     )
     replace_actuators: bool = Field(
         default=False,

@@ -89,6 +89,9 @@ class RobotModel:
             self._contact_geom_ids(c, body) for c, body in zip(description.contacts, self.contact_body_ids)
         )
         self.contact_frame_ids: tuple[int, ...] = tuple(self._add_contact_frame(c) for c in description.contacts)
+        self.ground_contact_body_ids: tuple[int, ...] = tuple(
+            self._body_id(name, what="ground_contact_bodies") for name in description.ground_contact_bodies
+        )
         # Created after the contact frames were added, so that it has room for them.
         self.pin_data: pin.Data = self.pin_model.createData()
 
@@ -132,6 +135,13 @@ class RobotModel:
         body = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_BODY, contact.frame)
         if body < 0:  # pragma: no cover - the spec edits already checked the name
             raise ModelError(f"contact {contact.name!r}: no MuJoCo body {contact.frame!r}")
+        return int(body)
+
+    def _body_id(self, name: str, *, what: str) -> int:
+        body = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if body <= 0:
+            names = [self.mj_model.body(i).name for i in range(1, self.mj_model.nbody)]
+            raise ModelError(f"{what}: no body named {name!r} in the MuJoCo model; bodies: {names}")
         return int(body)
 
     def _contact_geom_ids(self, contact: ContactDescription, body: int) -> tuple[int, ...]:

@@ -12,7 +12,11 @@ Rules (checked by tests):
   and never fed back into control;
 * a :class:`~layered_locomotion.exceptions.SolverError` escaping a layer does
   not crash the loop: the held output stays in use (zero-order hold), the event
-  is counted in ``RunResult.fallbacks`` and the run goes on;
+  is counted in ``RunResult.fallbacks`` and the run goes on; a failure injected
+  by ``scenario.faults`` takes the same path (the layer is not called);
+* the layers see the measurement through :class:`~layered_locomotion.scheduler.faults.FaultInjector`
+  (noise, NaN samples); a measurement that is not finite is replaced by the last
+  finite one, counted per layer that used it in ``RunResult.held_measurements``;
 * any other exception stops the run, but :meth:`Stack.run` still returns a
   result with what was recorded and ``error`` naming the exception and where
   it was raised.
@@ -27,6 +31,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from layered_locomotion.config.checks import check_config
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.stack import StackConfig
 from layered_locomotion.exceptions import LayeredLocomotionError, SolverError
@@ -38,6 +43,7 @@ from layered_locomotion.interfaces import (
 )
 from layered_locomotion.messages import RobotState, WbcCommand
 from layered_locomotion.registry import LAYERS
+from layered_locomotion.scheduler.faults import FaultInjector
 from layered_locomotion.scheduler.holds import Hold
 from layered_locomotion.scheduler.recorder import Recorder
 
@@ -59,9 +65,16 @@ class RunResult:
         sim_time_s: simulated time [s].
         wall_time_s: wall-clock time of the loop [s].
         call_counts: layer -> number of times it fired.
-        fallbacks: layer -> number of solver failures handled by a fallback.
+        fallbacks: layer -> number of failures handled by a fallback (solver
+            failures, and the injected ones).
         solve_times_s: layer -> list of wall-clock step durations [s].
         log: recorded time series (name -> array, first axis is time).
+        injected_failures: layer -> failures injected by ``scenario.faults``
+            (also counted in ``fallbacks``).
+        held_measurements: layer -> calls that got the last finite measurement
+            because the current one was not finite.
+        sim_warnings: the simulator's warnings, name -> count (e.g. MuJoCo's
+            ``mjWARN_BADQACC``).
     """
 
     success: bool
@@ -75,6 +88,9 @@ class RunResult:
     fallbacks: dict[str, int]
     solve_times_s: dict[str, list[float]]
     log: dict[str, np.ndarray] = field(repr=False)
+    injected_failures: dict[str, int] = field(default_factory=dict)
+    held_measurements: dict[str, int] = field(default_factory=dict)
+    sim_warnings: dict[str, int] = field(default_factory=dict)
 
     @property
     def real_time_factor(self) -> float:
@@ -101,6 +117,9 @@ class RunResult:
             "real_time_factor": self.real_time_factor,
             "call_counts": dict(self.call_counts),
             "fallbacks": dict(self.fallbacks),
+            "injected_failures": dict(self.injected_failures),
+            "held_measurements": dict(self.held_measurements),
+            "sim_warnings": dict(self.sim_warnings),
             "median_solve_ms": self.median_solve_ms(),
         }
 
@@ -137,11 +156,14 @@ class Stack:
         schedule = self.schedule
         recorder = recorder or Recorder(base_dt=schedule.base_dt)
         delays = schedule.delay_ticks
+        faults = FaultInjector(self.config.scenario.faults, seed=schedule.seed)
         plan_hold: Hold = Hold(delays.planner)
-        mpc_hold: Hold = Hold(delays.mpc)
+        mpc_hold: Hold = Hold(delays.mpc + self.config.scenario.faults.mpc_latency_ticks)
         wbc_hold: Hold = Hold(delays.wbc)
         counts = {layer: 0 for layer in LAYERS}
         fallbacks = {layer: 0 for layer in LAYERS}
+        injected = {layer: 0 for layer in LAYERS}
+        held = {layer: 0 for layer in LAYERS if layer != "sim"}
         solve_times: dict[str, list[float]] = {layer: [] for layer in LAYERS}
         error: str | None = None
         fell = False
@@ -151,6 +173,8 @@ class Stack:
 
         def timed(layer: str, call: Callable[[], Any]) -> Any:
             counts[layer] += 1
+            if layer in held and faults.holding:
+                held[layer] += 1
             began = wall.perf_counter()
             try:
                 return call()
@@ -158,10 +182,11 @@ class Stack:
                 solve_times[layer].append(wall.perf_counter() - began)
 
         try:
-            state: RobotState = self.sim.reset(plan=self.planner.initial_plan())
+            truth: RobotState = self.sim.reset(plan=self.planner.initial_plan())
+            state = faults.measure(truth)  # what the controllers see
             for layer in (self.planner, self.mpc, self.wbc):
                 layer.reset(initial_state=state)
-            recorder.record(state, plan_hold.value, mpc_hold.value, None)
+            recorder.record(truth, plan_hold.value, mpc_hold.value, None)
             for tick in range(n_ticks):
                 now = schedule.time_of(tick)
                 for hold in (plan_hold, mpc_hold, wbc_hold):
@@ -170,36 +195,45 @@ class Stack:
                     plan = timed("planner", lambda: self.planner.step(state, tick=tick, time=now))
                     plan_hold.put(plan, tick=tick)
                 if tick % self.periods["mpc"] == 0 and plan_hold.value is not None:
-                    try:
-                        solution = timed(
-                            "mpc",
-                            lambda: self.mpc.step(state, plan_hold.value, tick=tick, time=now),
-                        )
-                        if solution.fallback:
-                            fallbacks["mpc"] += 1
-                        mpc_hold.put(solution, tick=tick)
-                    except SolverError:
-                        fallbacks["mpc"] += 1  # keep holding the previous output
+                    if faults.layer_fails("mpc"):
+                        injected["mpc"] += 1
+                        fallbacks["mpc"] += 1  # as for a SolverError: the previous output stays held
+                    else:
+                        try:
+                            solution = timed(
+                                "mpc",
+                                lambda: self.mpc.step(state, plan_hold.value, tick=tick, time=now),
+                            )
+                            if solution.fallback:
+                                fallbacks["mpc"] += 1
+                            mpc_hold.put(solution, tick=tick)
+                        except SolverError:
+                            fallbacks["mpc"] += 1  # keep holding the previous output
                 if (
                     tick % self.periods["wbc"] == 0
                     and plan_hold.value is not None
                     and mpc_hold.value is not None
                 ):
-                    try:
-                        command = timed(
-                            "wbc",
-                            lambda: self.wbc.step(
-                                state, plan_hold.value, mpc_hold.value, tick=tick, time=now
-                            ),
-                        )
-                        wbc_hold.put(command, tick=tick)
-                    except SolverError:
-                        fallbacks["wbc"] += 1
+                    if faults.layer_fails("wbc"):
+                        injected["wbc"] += 1
+                        fallbacks["wbc"] += 1  # the held command stays applied
+                    else:
+                        try:
+                            command = timed(
+                                "wbc",
+                                lambda: self.wbc.step(
+                                    state, plan_hold.value, mpc_hold.value, tick=tick, time=now
+                                ),
+                            )
+                            wbc_hold.put(command, tick=tick)
+                        except SolverError:
+                            fallbacks["wbc"] += 1
                 if tick % self.periods["sim"] == 0:
                     command = wbc_hold.value or WbcCommand(tick=tick)
-                    state = timed("sim", lambda: self.sim.step(command, tick=tick, time=now))
-                    recorder.record(state, plan_hold.value, mpc_hold.value, command)
-                    if state.fallen:
+                    truth = timed("sim", lambda: self.sim.step(command, tick=tick, time=now))
+                    state = faults.measure(truth)
+                    recorder.record(truth, plan_hold.value, mpc_hold.value, command)
+                    if truth.fallen:
                         fell = True
                         if stop_on_fall:
                             tick += 1
@@ -219,6 +253,7 @@ class Stack:
             error = f"unexpected {type(failure).__name__} at {where.filename}:{where.lineno}: {failure}"
         finally:
             self.sim.close()
+        sim_warnings = dict(self.sim.warning_counts())
         fallbacks["wbc"] += self.wbc.fallback_count  # failures the controller handled itself
         completed = error is None and not (fell and stop_on_fall) and tick == n_ticks
         return RunResult(
@@ -233,6 +268,9 @@ class Stack:
             fallbacks=fallbacks,
             solve_times_s=solve_times,
             log=recorder.arrays(),
+            injected_failures=injected,
+            held_measurements=held,
+            sim_warnings=sim_warnings,
         )
 
 
@@ -254,7 +292,9 @@ def build_layer(config: StackConfig, layer: str, *, rng: np.random.Generator | N
 
 
 def build_stack(config: StackConfig) -> Stack:
-    """Build every layer of ``config`` (imports the heavy implementations)."""
+    """Check ``config`` (:func:`~layered_locomotion.config.checks.check_config`) and
+    build every layer of it (imports the heavy implementations)."""
+    check_config(config)
     rng = np.random.default_rng(config.schedule.seed)
     layers = {layer: build_layer(config, layer, rng=rng) for layer in LAYERS}
     return Stack(config=config, **layers)

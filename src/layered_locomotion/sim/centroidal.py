@@ -12,7 +12,9 @@ the integration over one period is exact::
 Feet: a contact is placed at the commanded foothold when it lands and stays
 there while active; a swinging foot is reported at its latest commanded
 foothold. Forces on contacts that are not on the ground are ignored. The
-scenario's constant force ``θ`` acts on the CoM from ``com_force_start_s`` on.
+scenario's constant force ``θ`` acts on the CoM from ``com_force_start_s`` on,
+and its pushes act on the CoM while active (a push is held over a whole sim
+period when active at its start).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ class CentroidalSimulator(SimulationBackend):
         self.dt = context.layer_dt
         self.external_force = np.asarray(context.scenario.com_force, dtype=float)
         self.external_force_start = context.scenario.com_force_start_s
+        self.pushes = tuple(context.scenario.pushes)
 
     def reset(self, *, plan: PlannerOutput | None = None) -> RobotState:
         if plan is None:
@@ -84,6 +87,9 @@ class CentroidalSimulator(SimulationBackend):
         total = contact_force + self.mass * GRAVITY
         if time >= self.external_force_start:
             total = total + self.external_force
+        for push in self.pushes:
+            if push.is_active(time):
+                total = total + np.asarray(push.force, dtype=float)
         dt, m = self.dt, self.mass
         velocity = self.linear_momentum / m
         acceleration = total / m

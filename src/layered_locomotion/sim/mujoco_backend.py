@@ -10,10 +10,22 @@ measured at the end of the step belong to the new state.
 The measured centroidal state comes from the *controller's* Pinocchio model
 evaluated at the simulated joint state, as a robot's state estimator would:
 an unmodelled payload moves the robot but is not in the reported mass or CoM.
+
+A geom touches the ground only when it penetrates it (contact distance ≤ 0):
+MuJoCo lists contacts up to the geoms' ``margin`` away. A robot geom other
+than the contacts' and the description's ``ground_contact_bodies`` touching
+the ground is a fall.
+
+MuJoCo's warnings (``MjData.warning``) are reported by :meth:`warning_counts`;
+its text goes to the Python logger of this module instead of a
+``MUJOCO_LOG.TXT`` in the working directory. On a NaN/Inf/huge acceleration
+MuJoCo resets the state to the model's initial one and goes on: that step is
+reported as a fall (diverged), never as a robot back on its feet.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import replace
 
 import mujoco
@@ -22,12 +34,31 @@ import pinocchio as pin
 
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import ModelRobot
+from layered_locomotion.config.scenario import PushConfig
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.sim import SimulationBackend
 from layered_locomotion.messages import CentroidalState, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.sim import mujoco_scene_builder as scene
 from layered_locomotion.sim.mujoco_config import MujocoSimConfig
 from layered_locomotion.terrain import terrain_rng
+
+
+_log = logging.getLogger(__name__)
+
+# Warnings after which MuJoCo has reset the state (mj_checkPos/Vel/Acc).
+_DIVERGED = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def _log_mujoco_warning(message: str) -> None:
+    _log.warning("MuJoCo: %s", message)
+
+
+def install_warning_handler() -> None:
+    """Route MuJoCo's warning text to this module's logger (it is global to the
+    process; a handler someone else installed is left in place). Without one,
+    MuJoCo appends it to ``MUJOCO_LOG.TXT`` in the working directory."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_log_mujoco_warning)
 
 
 def _rpy_to_wxyz(rpy: tuple[float, float, float]) -> np.ndarray:
@@ -39,12 +70,11 @@ def _rpy_to_wxyz(rpy: tuple[float, float, float]) -> np.ndarray:
 class _Push:
     """A scheduled force on one scene body."""
 
-    def __init__(self, *, force: np.ndarray, start: float, end: float, body: int) -> None:
-        self.force, self.start, self.end, self.body = force, start, end, body
+    def __init__(self, *, config: PushConfig, body: int) -> None:
+        self.config, self.force, self.body = config, np.asarray(config.force, dtype=float), body
 
     def active(self, time: float) -> bool:
-        # Half a tick of tolerance: times are tick * dt, not exact decimals.
-        return self.start - 1e-9 <= time < self.end - 1e-9
+        return self.config.is_active(time)
 
 
 class MujocoSimulator(SimulationBackend):
@@ -56,6 +86,7 @@ class MujocoSimulator(SimulationBackend):
             raise ConfigError(
                 f"the mujoco simulator needs robot kind 'model', got {context.robot.kind!r}", path="robot.kind"
             )
+        install_warning_handler()
         self.config = config
         self.robot = context.robot.robot_model()
         self.base_dt = context.base_dt
@@ -70,7 +101,10 @@ class MujocoSimulator(SimulationBackend):
         for index, push in enumerate(scenario.pushes):
             scene.robot_body(spec, push.body or root, path=f"scenario.pushes.{index}.body")
         scene.ensure_light(spec)
-        scene.add_terrain(spec, scenario.terrain, rng=terrain_rng(scenario.terrain, context.rng), friction=robot.friction)
+        ground_friction = scenario.ground.friction if scenario.ground.friction is not None else robot.friction
+        scene.add_terrain(spec, scenario.terrain, rng=terrain_rng(scenario.terrain, context.rng), friction=ground_friction)
+        if scenario.ground.friction is not None:
+            scene.set_ground_friction(spec, scenario.ground.friction)
         self.model = scene.compile_scene(spec, robot)
         self.model.opt.timestep = context.layer_dt
         self.model.opt.integrator = (
@@ -81,12 +115,7 @@ class MujocoSimulator(SimulationBackend):
         m = self.model
         self.root_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, root)
         self.pushes = [
-            _Push(
-                force=np.asarray(p.force, dtype=float),
-                start=p.start_s,
-                end=p.start_s + p.duration_s,
-                body=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p.body or root),
-            )
+            _Push(config=p, body=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p.body or root))
             for p in scenario.pushes
         ]
         self.com_force = np.asarray(scenario.com_force, dtype=float)
@@ -107,7 +136,11 @@ class MujocoSimulator(SimulationBackend):
                 mapped.add(int(m.body_geomadr[scene_body]) + rank)
             self.foot_geoms.append(mapped)
         self.geom_to_contact = {g: i for i, geoms in enumerate(self.foot_geoms) for g in geoms}
-        self.geom_foot = np.full(m.ngeom, -1, dtype=int)  # geom -> contact index, -1 if not a foot
+        # geom -> contact index; -1: a fall if it touches the ground; -2: allowed to touch.
+        self.geom_foot = np.full(m.ngeom, -1, dtype=int)
+        for body in robot.ground_contact_body_ids:
+            scene_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.mj_model.body(body).name)
+            self.geom_foot[m.geom_bodyid == scene_body] = -2
         for geom, index in self.geom_to_contact.items():
             self.geom_foot[geom] = index
         # Ground: every geom welded to the world (floor and terrain).
@@ -119,6 +152,7 @@ class MujocoSimulator(SimulationBackend):
         self._applied = np.zeros(m.nv)
         self._recorder = None
         self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
+        self._diverged_count = 0  # MuJoCo's "bad qpos/qvel/qacc" warnings so far
         if config.video_path is not None:
             from layered_locomotion.sim.mujoco_video import VideoRecorder
 
@@ -136,6 +170,7 @@ class MujocoSimulator(SimulationBackend):
         d.qpos[:] = qpos
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
+        self._diverged_count = 0
         self._reset_height = None
         state = self._measure(0)
         self._reset_height = self._com_height_over_feet(state)
@@ -149,7 +184,19 @@ class MujocoSimulator(SimulationBackend):
         mujoco.mj_step1(m, d)
         if self._recorder is not None:
             self._recorder.maybe_capture(d, time=time + m.opt.timestep)
-        return self._measure(tick + self.period_ticks)
+        state = self._measure(tick + self.period_ticks)
+        diverged = sum(int(d.warning[w].number) for w in _DIVERGED)
+        if diverged > self._diverged_count:  # MuJoCo reset the state: not a standing robot
+            self._diverged_count = diverged
+            state = replace(state, fallen=True)
+        return state
+
+    def warning_counts(self) -> dict[str, int]:
+        return {
+            mujoco.mjtWarning(w).name: int(self.data.warning[w].number)
+            for w in range(int(mujoco.mjtWarning.mjNWARNING))
+            if self.data.warning[w].number
+        }
 
     def close(self) -> None:
         if self._recorder is not None:
@@ -218,9 +265,11 @@ class MujocoSimulator(SimulationBackend):
         with_ground = ground[:, 0] ^ ground[:, 1]  # exactly one side is the ground
         robot_geom = np.where(ground[:, 0], geoms[:, 1], geoms[:, 0])
         foot = self.geom_foot[robot_geom]
-        other = bool(np.any(with_ground & (foot < 0)))
-        rows = np.flatnonzero(with_ground & (foot >= 0))
-        touching[foot[rows]] = True
+        # Listed up to the geoms' margin away; touching means penetrating.
+        touches = with_ground & (d.contact.dist <= 0.0)
+        other = bool(np.any(touches & (foot == -1)))
+        touching[foot[touches & (foot >= 0)]] = True
+        rows = np.flatnonzero(with_ground & (foot >= 0))  # forces: every active contact row
         frames = d.contact.frame
         wrench = np.zeros(6)
         for row in rows:

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat
 
 from layered_locomotion.config.layer import BuildContext, LayerConfig
-from layered_locomotion.config.robot import Vector3
+from layered_locomotion.config.robot import ModelRobot, Vector3
+from layered_locomotion.exceptions import ConfigError
+
+if TYPE_CHECKING:
+    from layered_locomotion.config.stack import StackConfig
 
 
 class MujocoSimConfig(LayerConfig):
@@ -39,6 +43,7 @@ class MujocoSimConfig(LayerConfig):
     """
 
     kind: Literal["mujoco"] = "mujoco"
+    applies_scenario: ClassVar[frozenset[str]] = frozenset({"com_force", "pushes", "payload", "terrain", "ground"})
     joint_pd: bool = True
     pd_gain_scale: NonNegativeFloat = 1.0
     initial_base_position: Vector3 | None = None
@@ -48,6 +53,19 @@ class MujocoSimConfig(LayerConfig):
     integrator: Literal["euler", "implicitfast"] = "implicitfast"
     video_path: str | None = None
     video_fps: PositiveFloat = 30.0
+
+    def check(self, stack: "StackConfig", *, layer: str) -> None:
+        robot = stack.robot
+        if not isinstance(robot, ModelRobot):
+            raise ConfigError(f"the mujoco simulator needs robot kind 'model', got {robot.kind!r}", path="robot.kind")
+        model = robot.robot_model().mj_model
+        bodies = [model.body(i).name for i in range(1, model.nbody)]
+        named = [(f"scenario.pushes.{i}.body", push.body) for i, push in enumerate(stack.scenario.pushes)]
+        if stack.scenario.payload is not None:
+            named.append(("scenario.payload.body", stack.scenario.payload.body))
+        for path, body in named:
+            if body is not None and body not in bodies:
+                raise ConfigError(f"no body named {body!r} in robot {robot.name!r}; bodies: {', '.join(bodies)}", path=path)
 
     def build(self, context: BuildContext):
         from layered_locomotion.sim.mujoco_backend import MujocoSimulator

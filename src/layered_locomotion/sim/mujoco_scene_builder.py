@@ -106,6 +106,22 @@ def add_terrain(spec: mujoco.MjSpec, terrain: TerrainConfig, *, rng: np.random.G
     return len(boxes)
 
 
+def set_ground_friction(spec: mujoco.MjSpec, friction: float) -> None:
+    """Make the ground's sliding friction ``friction`` in every contact with it.
+
+    MuJoCo combines two geoms' friction by their maximum unless one has the
+    higher ``priority``: the floor and the terrain get priority 1, so their
+    friction is the contact's, whatever the robot's geoms have.
+    """
+    ground = [g for g in spec.worldbody.geoms]
+    terrain = spec.body(TERRAIN_BODY)
+    if terrain is not None:
+        ground += list(terrain.geoms)
+    for geom in ground:
+        geom.friction = [friction, *geom.friction[1:]]
+        geom.priority = 1
+
+
 def ensure_light(spec: mujoco.MjSpec) -> None:
     """Add a directional light over the scene if the model has none (for video only)."""
     if any(True for _ in spec.lights):
