@@ -54,16 +54,19 @@ def _progress_bar(done: int, total: int) -> None:
 
 
 def _unwritable_reason(path: Path) -> str | None:
-    """Why a file cannot be created at ``path`` (None if it can, as far as can be told)."""
+    """Why a file cannot be written at ``path`` (None if it can): tried for real,
+    since permission bits say little (root, read-only mounts, /proc)."""
     if path.is_dir():
         return "is a directory"
-    folder = path.parent
-    while not folder.exists():  # the first existing ancestor must let us create the rest
-        folder = folder.parent
-    if not folder.is_dir():
-        return f"{folder} is not a directory"
-    if not os.access(folder, os.W_OK | os.X_OK) or str(folder.resolve()).startswith(("/proc", "/sys")):
-        return f"{folder} is not writable"
+    existed = path.exists()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "ab"):
+            pass
+    except OSError as error:
+        return f"cannot write there ({error.strerror or error})"
+    if not existed:
+        path.unlink()
     return None
 
 

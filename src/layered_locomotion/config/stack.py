@@ -141,6 +141,12 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
                     )
                 index: Any = int(part)
             elif isinstance(node, dict):
+                if part.isdigit() and part not in node:
+                    raise ConfigError(
+                        f"{OVERRIDE_FLAG} {assignment!r}: {'.'.join(override.parts[:depth]) or 'the config'} "
+                        f"is not a list (no item {part})",
+                        path=override.key,
+                    )
                 index = part
             else:
                 raise ConfigError(
@@ -241,7 +247,7 @@ def _format_errors(error: ValidationError, source: str, data: Any, overrides: Se
     for item in error.errors():
         path, message = _problem(item, data)
         blamed = [o.text for o in overrides if o.touches(path)]
-        origin = f"from {OVERRIDE_FLAG} {blamed[-1]!r}" if blamed else f"in {source}"
+        origin = "from " + ", ".join(f"{OVERRIDE_FLAG} {text!r}" for text in blamed) if blamed else f"in {source}"
         problems.append((path, message, origin))
     if len(problems) == 1:
         path, message, origin = problems[0]

@@ -16,11 +16,12 @@ MuJoCo lists contacts up to the geoms' ``margin`` away. A robot geom other
 than the contacts' and the description's ``ground_contact_bodies`` touching
 the ground is a fall.
 
-MuJoCo's warnings (``MjData.warning``) are reported by :meth:`warning_counts`;
-its text goes to the Python logger of this module instead of a
-``MUJOCO_LOG.TXT`` in the working directory. On a NaN/Inf/huge acceleration
-MuJoCo resets the state to the model's initial one and goes on: that step is
-reported as a fall (diverged), never as a robot back on its feet.
+MuJoCo's warnings (``MjData.warning``) are counted over the run and reported
+by :meth:`warning_counts`; their text goes to the Python logger of this module
+instead of a ``MUJOCO_LOG.TXT`` in the working directory. MuJoCo's automatic
+reset on a NaN/Inf/huge position, velocity or acceleration is disabled: the
+state stays non-finite and is reported as a fall, never as a robot teleported
+back to its initial pose.
 """
 
 from __future__ import annotations
@@ -45,8 +46,7 @@ from layered_locomotion.terrain import terrain_rng
 
 _log = logging.getLogger(__name__)
 
-# Warnings after which MuJoCo has reset the state (mj_checkPos/Vel/Acc).
-_DIVERGED = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+_WARNINGS = tuple(mujoco.mjtWarning(w) for w in range(int(mujoco.mjtWarning.mjNWARNING)))
 
 
 def _log_mujoco_warning(message: str) -> None:
@@ -107,6 +107,7 @@ class MujocoSimulator(SimulationBackend):
             scene.set_ground_friction(spec, scenario.ground.friction)
         self.model = scene.compile_scene(spec, robot)
         self.model.opt.timestep = context.layer_dt
+        self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.model.opt.integrator = (
             mujoco.mjtIntegrator.mjINT_IMPLICITFAST if config.integrator == "implicitfast" else mujoco.mjtIntegrator.mjINT_EULER
         )
@@ -152,7 +153,7 @@ class MujocoSimulator(SimulationBackend):
         self._applied = np.zeros(m.nv)
         self._recorder = None
         self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
-        self._diverged_count = 0  # MuJoCo's "bad qpos/qvel/qacc" warnings so far
+        self._warnings = dict.fromkeys(_WARNINGS, 0)  # MuJoCo's warnings so far this run
         if config.video_path is not None:
             from layered_locomotion.sim.mujoco_video import VideoRecorder
 
@@ -170,7 +171,8 @@ class MujocoSimulator(SimulationBackend):
         d.qpos[:] = qpos
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
-        self._diverged_count = 0
+        self._warnings = dict.fromkeys(_WARNINGS, 0)
+        self._collect_warnings()
         self._reset_height = None
         state = self._measure(0)
         self._reset_height = self._com_height_over_feet(state)
@@ -184,19 +186,20 @@ class MujocoSimulator(SimulationBackend):
         mujoco.mj_step1(m, d)
         if self._recorder is not None:
             self._recorder.maybe_capture(d, time=time + m.opt.timestep)
-        state = self._measure(tick + self.period_ticks)
-        diverged = sum(int(d.warning[w].number) for w in _DIVERGED)
-        if diverged > self._diverged_count:  # MuJoCo reset the state: not a standing robot
-            self._diverged_count = diverged
-            state = replace(state, fallen=True)
-        return state
+        self._collect_warnings()
+        return self._measure(tick + self.period_ticks)
+
+    def _collect_warnings(self) -> None:
+        # Moved into our counters and zeroed, so that each occurrence is seen
+        # (MuJoCo passes the text to the handler only when its counter is 0).
+        for warning in _WARNINGS:
+            stat = self.data.warning[warning]
+            if stat.number:
+                self._warnings[warning] += int(stat.number)
+                stat.number = 0
 
     def warning_counts(self) -> dict[str, int]:
-        return {
-            mujoco.mjtWarning(w).name: int(self.data.warning[w].number)
-            for w in range(int(mujoco.mjtWarning.mjNWARNING))
-            if self.data.warning[w].number
-        }
+        return {warning.name: count for warning, count in self._warnings.items() if count}
 
     def close(self) -> None:
         if self._recorder is not None:
