@@ -244,7 +244,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.handler(args)
     except LayeredLocomotionError as error:
-        print(f"error: {error}", file=sys.stderr)
+        # One line, whatever the input held (a key or value with a line break).
+        print("error: " + str(error).replace("\r", "\\r").replace("\n", "\\n"), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -188,6 +188,12 @@ def _models_in(annotation: Any) -> tuple[bool, list[type[BaseModel]]]:
     return False, []
 
 
+def _path_part(part: Any) -> str:
+    """A key as it reads in a dotted path; quoted unless it is a plain name or index."""
+    text = str(part)
+    return text if _KEY_PART.fullmatch(text) else repr(text)
+
+
 def _resolve_location(loc: Sequence[Any], data: Any) -> tuple[str, type[BaseModel] | None]:
     """The dotted path of a pydantic error location without the union tags
     pydantic inserts (``robot.model.name`` -> ``robot.name``), and the model
@@ -199,7 +205,7 @@ def _resolve_location(loc: Sequence[Any], data: Any) -> tuple[str, type[BaseMode
     value = data
     for part in loc:
         if sequence and isinstance(part, int):
-            clean.append(str(part))
+            clean.append(_path_part(part))
             value = value[part] if isinstance(value, list) and part < len(value) else None
             sequence = False
             continue
@@ -210,7 +216,7 @@ def _resolve_location(loc: Sequence[Any], data: Any) -> tuple[str, type[BaseMode
                 continue
             if isinstance(value, Mapping):
                 models = [m for m in models if _kind_of(m) == value.get("kind")] or models
-        clean.append(str(part))
+        clean.append(_path_part(part))
         owner = models[0] if models else None
         sequence, models = False, []
         child = value.get(part) if isinstance(value, Mapping) else None
