@@ -41,7 +41,6 @@ import math
 
 import numpy as np
 import pinocchio as pin
-import proxsuite
 
 from layered_locomotion.centroidal.friction import linearized_cone
 from layered_locomotion.config.layer import BuildContext
@@ -64,6 +63,9 @@ from layered_locomotion.wbc.qp_tasks import (
     VariableLayout,
     stacked_acceleration_rows,
 )
+from layered_locomotion.wbc import portable_proxsuite
+
+proxsuite = portable_proxsuite.load()  # bit-identical results between processes (see that module)
 
 _UNLIMITED_TORQUE = 1e4  # [N m] stands for "no limit": finite, moderate bounds keep ProxQP well scaled
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
