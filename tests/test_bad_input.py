@@ -50,6 +50,7 @@ def cli_error(capsys, *argv: str) -> str:
                                 "(from --set 'mpc.horizon_knotz=5')"),
         ("robot.nam=x", "robot.nam: unknown key 'nam' (did you mean 'name'?)"),  # no union tag in the path
         ("scenario.pushes.2.force=[1, 2, 3]", "scenario.pushes is not a list (no item 2)"),
+        ("schedule.rates=true", "schedule.rates: must be a mapping, got bool"),  # found by the fuzz test
     ],
 )
 def test_validate_refuses_bad_values_in_one_line(capsys, override, expected):

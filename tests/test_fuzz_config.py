@@ -18,7 +18,8 @@ BASES = [REPO / "configs" / "aliengo_trot_flat.yaml", REPO / "configs" / "fig1_s
 
 pytestmark = pytest.mark.usefixtures("repo_cwd")
 
-FUZZ = settings(max_examples=400, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+# Derandomized, without an example database: every run tries the same examples.
+FUZZ = settings(max_examples=400, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
 
 
 def dotted_paths(node, prefix=()) -> list[str]:
@@ -117,7 +118,7 @@ def test_fuzzed_configs(capsys, tmp_path_factory, base, data):
     validate(capsys, str(file))
 
 
-@settings(max_examples=250, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@settings(max_examples=250, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
 @given(content=st.one_of(st.binary(max_size=64), st.text(max_size=64).map(str.encode)))
 def test_fuzzed_file_contents(capsys, tmp_path_factory, content):
     file = tmp_path_factory.mktemp("raw") / "stack.yaml"

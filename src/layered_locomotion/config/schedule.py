@@ -84,14 +84,10 @@ class ScheduleConfig(StrictModel):
             # ``rates.mpc: null`` drops a rate (e.g. from a file) in favour of a period.
             rates = {layer: value for layer, value in rates.items() if value is not None}
             data = {**data, "rates": rates}
-        rates_given = set(rates.model_fields_set if isinstance(rates, RatesConfig) else rates or {})
-        periods_given = {
-            layer
-            for layer, value in (
-                periods.model_dump() if isinstance(periods, PeriodsConfig) else periods if isinstance(periods, dict) else {}
-            ).items()
-            if value is not None
-        }
+        # Anything but a mapping is left to the field validation to report.
+        rates_given = set(rates.model_fields_set if isinstance(rates, RatesConfig) else rates if isinstance(rates, dict) else ())
+        periods = periods.model_dump() if isinstance(periods, PeriodsConfig) else periods
+        periods_given = {layer for layer, value in periods.items() if value is not None} if isinstance(periods, dict) else set()
         both = sorted(rates_given & periods_given)
         if both:
             raise ValueError(f"{', '.join(both)}: give either rates.<layer> [Hz] or periods.<layer> [s], not both "

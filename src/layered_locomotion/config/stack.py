@@ -243,6 +243,8 @@ def _problem(item: Mapping[str, Any], data: Any) -> tuple[str, str]:
         message = f"unknown key {key!r}" + (f" (did you mean {close[0]!r}?)" if close else f"; keys: {', '.join(known)}" if known else "")
     elif item["type"] == "finite_number":
         message = "must be a finite number (got NaN or inf)"
+    elif item["type"] in ("model_type", "model_attributes_type", "dict_type"):
+        message = f"must be a mapping, got {type(item.get('input')).__name__}"
     return path, message
 
 
