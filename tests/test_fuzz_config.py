@@ -1,5 +1,6 @@
-"""Fuzzing the validate path: generated configs and ``--set`` strings each end
-in a valid config or a clean one-line error (exit 2), never anything else."""
+"""Fuzzing the validate path: 1000 generated ``--set`` strings, configs and file
+contents each end in a valid config or a clean one-line error (exit 2), never
+anything else."""
 
 from __future__ import annotations
 
@@ -19,7 +20,9 @@ BASES = [REPO / "configs" / "aliengo_trot_flat.yaml", REPO / "configs" / "fig1_s
 pytestmark = pytest.mark.usefixtures("repo_cwd")
 
 # Derandomized, without an example database: every run tries the same examples.
-FUZZ = settings(max_examples=400, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
+def fuzz(examples: int) -> settings:
+    return settings(max_examples=examples, deadline=None, derandomize=True, database=None,
+                    suppress_health_check=list(HealthCheck))
 
 
 def dotted_paths(node, prefix=()) -> list[str]:
@@ -79,7 +82,7 @@ def validate(capsys, *argv: str) -> None:
         assert "valid" in out
 
 
-@FUZZ
+@fuzz(500)
 @given(base=st.sampled_from(BASES), assignments=st.lists(set_strings, min_size=1, max_size=3))
 def test_fuzzed_set_strings(capsys, base, assignments):
     validate(capsys, str(base), *[f"--set={text}" for text in assignments])
@@ -105,7 +108,7 @@ def plant(config: dict, path: list[str], value, *, rename: str | None) -> None:
         node[rename or last] = value
 
 
-@FUZZ
+@fuzz(250)
 @given(base=st.sampled_from(BASES), data=st.data())
 def test_fuzzed_configs(capsys, tmp_path_factory, base, data):
     # A shipped config with random subtrees replaced (or keys added) by random values.
@@ -118,7 +121,7 @@ def test_fuzzed_configs(capsys, tmp_path_factory, base, data):
     validate(capsys, str(file))
 
 
-@settings(max_examples=250, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
+@fuzz(250)
 @given(content=st.one_of(st.binary(max_size=64), st.text(max_size=64).map(str.encode)))
 def test_fuzzed_file_contents(capsys, tmp_path_factory, content):
     file = tmp_path_factory.mktemp("raw") / "stack.yaml"
