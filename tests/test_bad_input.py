@@ -103,6 +103,11 @@ def test_several_problems_stay_on_one_line(capsys, tmp_path):
 def test_a_partial_mapping_merges_with_the_file():
     config = load_config(TROT, overrides=["schedule.rates={planner: 25, mpc: 25}"])
     assert [config.schedule.period_ticks(layer) for layer in ("planner", "mpc", "wbc", "sim")] == [40, 40, 5, 1]
+    faults = load_config(TROT, overrides=["scenario.faults={mpc_failure_probability: 0.05}",
+                                          "scenario.faults={measurement_noise: {com_position: 0.01}}",
+                                          "scenario.faults.measurement_noise={joint_position: 0.02}"]).scenario.faults
+    assert faults.mpc_failure_probability == 0.05
+    assert (faults.measurement_noise.com_position, faults.measurement_noise.joint_position) == (0.01, 0.02)
     # A mapping of another kind replaces the old one (its options would not fit).
     terrain = load_config(TROT, overrides=["scenario.terrain={kind: slope, angle_deg: 5}"]).scenario.terrain
     assert terrain.kind == "slope" and terrain.angle_deg == 5

@@ -108,17 +108,13 @@ def parse_override(assignment: str) -> Override:
     return Override(assignment, parts, value)
 
 
-def merge_mapping(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
-    """``update`` merged into ``base``, recursively. A mapping with a different
-    ``kind`` replaces the old one (its options belong to another class)."""
-    merged = dict(base)
-    for key, value in update.items():
-        old = merged.get(key)
-        if isinstance(old, Mapping) and isinstance(value, Mapping) and value.get("kind", old.get("kind")) == old.get("kind"):
-            merged[key] = merge_mapping(old, value)
-        else:
-            merged[key] = value
-    return merged
+def merged(old: Any, new: Any) -> Any:
+    """``new`` merged into ``old`` when both are mappings of the same ``kind``
+    (recursively); otherwise ``new`` (a mapping of another kind replaces the old
+    one: its options belong to another class)."""
+    if isinstance(old, Mapping) and isinstance(new, Mapping) and new.get("kind", old.get("kind")) == old.get("kind"):
+        return {**old, **{key: merged(old.get(key), value) for key, value in new.items()}}
+    return new
 
 
 def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
@@ -154,11 +150,7 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
                     path=override.key,
                 )
             if last:
-                old = node[index] if isinstance(node, list) else node.get(index)
-                value = override.value
-                if isinstance(old, Mapping) and isinstance(value, Mapping):
-                    value = merge_mapping({}, value) if value.get("kind", old.get("kind")) != old.get("kind") else merge_mapping(old, value)
-                node[index] = value
+                node[index] = merged(node[index] if isinstance(node, list) else node.get(index), override.value)
             else:
                 child = node[index] if isinstance(node, list) else node.get(index)
                 if child is None:
