@@ -108,8 +108,13 @@ def test_override_and_yaml_errors(tmp_path):
 
 
 @pytest.mark.parametrize("path", STACK_CONFIGS, ids=lambda p: p.name)
-def test_every_shipped_config_validates(path):
-    assert load_config(path).name
+def test_every_shipped_config_validates(path, monkeypatch):
+    from layered_locomotion.config.checks import check_config
+
+    monkeypatch.chdir(REPO)  # ergoCub's model path is relative to the repository
+    config = load_config(path)
+    check_config(config)  # the robot loads, the scenario's bodies exist, the simulator applies it
+    assert config.name
 
 
 def test_cli_validate_exit_codes(tmp_path):
