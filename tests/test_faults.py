@@ -45,6 +45,7 @@ def test_injected_failures_take_the_fallback_path_and_are_seeded():
     assert 5 < result.injected_failures["mpc"] < 25
     assert result.fallbacks["mpc"] == result.injected_failures["mpc"]
     assert result.fallbacks["wbc"] == result.injected_failures["wbc"] > 10
+    assert result.call_counts["wbc"] == wbc_calls and wbc_calls + result.injected_failures["wbc"] <= 200
     assert result.summary()["injected_failures"] == result.injected_failures
     again, log_again, _ = run({"mpc_failure_probability": 0.3, "wbc_failure_probability": 0.2})
     assert log_again.events == log.events  # same seed, same faults

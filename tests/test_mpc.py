@@ -125,8 +125,8 @@ class GlitchingSim(CentroidalSimulator):
 
 
 def test_loop_holds_the_last_finite_measurement_and_counts_it():
-    # Two NaN measurements: without the hold IPOPT fails on them (Invalid_Number,
-    # see the test above); the loop gives every layer the previous measurement.
+    # Two NaN measurements: without the hold the MPC fails on them (see the test
+    # above); the loop gives every layer the previous measurement instead.
     config = config_from_dict({
         "planner": {"kind": "footsteps", "footsteps": "builtin:stand"},
         "mpc": {"kind": "nominal", "horizon_knots": 5, "knot_dt": 0.1},
