@@ -167,3 +167,15 @@ def test_video_to_an_unwritable_path_warns_up_front(capsys, monkeypatch):
     err = capsys.readouterr().err
     assert code == 2
     assert "warning: --video '/proc/no/video.mp4': cannot write there" in err and "running without video" in err
+
+
+def test_nan_in_a_robot_description_is_refused(capsys, tmp_path):
+    description = yaml.safe_load(open(REPO / "configs" / "robots" / "aliengo.yaml"))
+    description["friction"] = float("nan")
+    description["contacts"][0]["offset"] = [0.0, 0.0, float("inf")]
+    description["torque_limits"] = float("inf")  # "no limit" stays allowed
+    path = tmp_path / "aliengo_nan.yaml"
+    path.write_text(yaml.safe_dump(description))
+    line = cli_error(capsys, "validate", TROT, "--set", f"robot.name={path}")
+    assert line.startswith("error: robot.name: invalid robot description")
+    assert "contacts.0.offset.2: Input should be a finite number; friction: Input should be a finite number" in line

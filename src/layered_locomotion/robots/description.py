@@ -19,6 +19,10 @@ from layered_locomotion.exceptions import ModelError
 Vec3 = tuple[float, float, float]
 """A 3-vector, e.g. a point in a body frame [m]."""
 
+_Limit = Annotated[float, Field(allow_inf_nan=True)]
+PerJointLimit = _Limit | dict[str, _Limit]
+"""A :data:`PerJointValue` that may be ``.inf`` (no limit)."""
+
 PerJointValue = float | dict[str, float]
 """One value for every joint, or a mapping from joint-name patterns to values.
 
@@ -30,7 +34,9 @@ always a typo).
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # NaN and ±inf are refused in every float field (a NaN offset or friction
+    # would load and misbehave); torque limits opt back in to +inf (no limit).
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------- sources
@@ -157,7 +163,7 @@ class RobotDescription(_Frozen):
     name: str = Field(min_length=1)
     source: RobotSource
     contacts: tuple[ContactDescription, ...] = Field(min_length=1)
-    torque_limits: PerJointValue | None = Field(
+    torque_limits: PerJointLimit | None = Field(
         default=None,
         description="Symmetric joint torque limits [N m]; joints not given keep the model's "
         "own limit (MJCF actuator ctrlrange, URDF effort).",
@@ -187,6 +193,14 @@ class RobotDescription(_Frozen):
         description="Replace the MJCF's actuators by one torque motor per joint.",
     )
 
+    @field_validator("torque_limits")
+    @classmethod
+    def _no_nan_limit(cls, value: PerJointLimit | None) -> PerJointLimit | None:
+        values = value.values() if isinstance(value, dict) else [] if value is None else [value]
+        if any(v != v for v in values):
+            raise ValueError("torque limits must be numbers or .inf (no limit), not NaN")
+        return value
+
     @field_validator("contacts")
     @classmethod
     def _unique_contact_names(cls, value: tuple[ContactDescription, ...]) -> tuple[ContactDescription, ...]:
@@ -202,7 +216,10 @@ class RobotDescription(_Frozen):
         try:
             return cls.model_validate(data)
         except ValidationError as exc:
-            raise ModelError(f"invalid robot description {origin}:\n{exc}") from exc
+            problems = "; ".join(
+                f"{'.'.join(str(part) for part in error['loc']) or '<root>'}: {error['msg']}" for error in exc.errors()
+            )
+            raise ModelError(f"invalid robot description {origin}: {problems}") from exc
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> RobotDescription:
