@@ -14,7 +14,7 @@ name: aliengo_trot
 robot: {kind: model, name: aliengo}
 schedule:
   base_rate_hz: 1000
-  rates: {planner: 50, mpc: 50, wbc: 200, sim: 1000}
+  rates: {planner: 50, mpc: 100, wbc: 200, sim: 1000}
   duration_s: 16
 planner:
   kind: gait
@@ -33,8 +33,14 @@ mpc:
   k2: [1.0, 4.0, 10.0]
   adaptation_gain: 10.0       # θ̂ reaches the payload's weight within a few seconds
   predict_with_estimate: true # the prediction includes θ̂
-  # Real-time iteration (one SQP step per call, PIQP QPs): 5-9 ms per solve here.
-  solver: sqp_rti
+  # The real-time path (docs/solvers.md): the condensed problem, at most three
+  # SQP iterations per call from the previous solution, dense active-set QPs
+  # with the constraints' curvature. A call that stops at the budget is
+  # reported as `iteration_budget`; eq. 17 holds at the first knot either way
+  # (summary.json: mpc_constraints).
+  formulation: condensed
+  solver: sqp
+  sqp: {qp_solver: active_set, hessian: exact, max_iterations: 3, tolerance: 1.0e-4}
   horizon_knots: 10
   knot_dt: 0.05
   friction: 0.5

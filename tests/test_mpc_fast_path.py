@@ -207,3 +207,51 @@ def test_active_set_qp_reports_infeasibility():
     solution = ActiveSetQp(n=2, m=2, equality=np.zeros(2, bool), options={}).solve(
         h=h, g=np.zeros(2), a=a, lba=np.array([1.0, -np.inf]), uba=np.array([np.inf, 0.0]))
     assert not solution.success and solution.status == "infeasible"
+
+
+FAST_OVERRIDES = ("mpc.formulation=condensed", "mpc.solver=sqp", "mpc.sqp.qp_solver=active_set",
+                  "mpc.sqp.hessian=exact", "mpc.sqp.max_iterations=10", "mpc.sqp.tolerance=1e-4")
+
+
+def test_fig1_case_b_nominal_fails_and_stable_succeeds_with_the_fast_path():
+    # The paper's Fig. 1 (b): 10 knots of 0.1 s; the nominal MPC fails to make
+    # a step, the stable one walks the whole sequence.
+    from layered_locomotion.experiments.fig1 import Fig1Job, run_case
+
+    nominal = run_case(Fig1Job("b", "nominal", FAST_OVERRIDES))["row"]
+    stable = run_case(Fig1Job("b", "stable", FAST_OVERRIDES))["row"]
+    assert not nominal["success"] and nominal["fell"]
+    assert stable["success"] and stable["sim_time_s"] == pytest.approx(30.0)
+
+
+def test_run_summary_reports_the_mpc_constraints_and_writes_stability_plot(tmp_path):
+    from layered_locomotion.config import load_config
+    from layered_locomotion.output import write_run
+    from layered_locomotion.scheduler import build_stack
+
+    config = load_config("configs/fig1_stable.yaml", overrides=["schedule.duration_s=2", *FAST_OVERRIDES])
+    result = build_stack(config).run()
+    summary = result.summary()
+    block = summary["mpc_constraints"]
+    solves = result.mpc_solves
+    assert block["solves"] == len(solves["time"]) == result.call_counts["mpc"] == 20
+    assert block["converged_fraction"] == pytest.approx(np.mean(solves["success"]))
+    assert block["max_violation"] == pytest.approx(np.max(solves["max_violation"]))
+    assert block["lyapunov_decrease_max"] == pytest.approx(np.max(solves["lyapunov_rate"]))
+    assert block["lyapunov_decrease_max"] <= 1e-6 and block["lyapunov_satisfied_fraction"] == 1.0
+    assert solves["feedback_force"].shape == (20, 3) and solves["theta_hat"].shape == (20, 3)
+    assert block["slack_max"] is not None and block["slack_max"] >= 0
+    write_run(tmp_path, result, summary, mass=config.robot.mass, title="fig1")
+    assert (tmp_path / "stability.png").stat().st_size > 10_000
+    assert (tmp_path / "mpc_solves.csv").read_text().splitlines()[0].startswith("time,success,fallback")
+
+
+def test_nominal_logs_eq17_with_zero_estimate():
+    from layered_locomotion.config import load_config
+    from layered_locomotion.scheduler import build_stack
+
+    config = load_config("configs/fig1_nominal.yaml", overrides=["schedule.duration_s=1", *FAST_OVERRIDES])
+    solves = build_stack(config).run().mpc_solves
+    assert np.all(solves["theta_hat"] == 0.0)
+    assert np.all(np.isfinite(solves["lyapunov_rate"]))
+    assert "slack_lyapunov_max" not in solves  # the nominal has no stability rows
