@@ -20,7 +20,7 @@ FLAT = "configs/aliengo_trot_flat.yaml"
 
 
 def test_short_flat_trot_stays_up_and_moves_at_the_commanded_speed():
-    config = load_config(FLAT, overrides=["schedule.duration_s=3.0", "mpc.kind=stable", "mpc.solver=sqp_rti"])
+    config = load_config(FLAT, overrides=["schedule.duration_s=3.0", "mpc.kind=stable"])
     result = build_stack(config).run()
     assert result.success and not result.fell, result.error
     time, com = result.log["time"], result.log["com"]
