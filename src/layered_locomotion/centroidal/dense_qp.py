@@ -152,7 +152,6 @@ class DenseLinearization:
         curved = np.zeros(self.n_x, bool)
         for matrix in (jr_lin, jr_nl, other_hessian):
             curved[np.unique(np.asarray(matrix.sparsity().get_triplet()[1], int))] = True
-        self.linear_variables = np.flatnonzero(~curved)
         self._diagonal = np.where(curved, regularization, max(regularization, LINEAR_VARIABLE_PROXIMAL))
         self._hessian_lin = np.zeros((self.n_x, self.n_x))
         self._a = np.zeros((self.n_g, self.n_x))

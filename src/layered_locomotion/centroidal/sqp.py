@@ -1,31 +1,33 @@
 """Sequential quadratic programming with a real-time-iteration mode.
 
-Each iteration linearises the constraints and builds a quadratic model of the
-Lagrangian at the current primal/dual point ``(x, λ)``::
+Each iteration builds a QP at the current primal/dual point ``(x, λ)``::
 
-    min_dx  ½ dxᵀ (H + ρ I) dx + ∇f(x)ᵀ dx
+    min_dx  ½ dxᵀ H dx + ∇f(x)ᵀ dx
     s.t.    lbg − g(x) <= J(x) dx <= ubg − g(x)
 
-with ``H`` the Gauss-Newton Hessian (the cost's Hessian: exact for the
-quadratic costs of the centroidal MPCs) or the exact Lagrangian Hessian, and
-``ρ`` a small proximal regularisation (it damps the step, the fixed point is
-unchanged). The step is taken in full and the QP's multipliers become the new
-``λ``. All derivatives are CasADi SX Functions built once (optionally
-JIT-compiled); the QP is a ``casadi.conic`` created once.
+``H`` is the Gauss-Newton Hessian of the least-squares cost (plus the exact
+Hessian of its other terms and a small proximal ``ρ I``), or with
+``hessian: exact`` also the constraints' curvature: the exact Lagrangian
+Hessian on the sparse path, the multiplier-weighted curvature of the
+nonlinear rows made positive definite on the dense path
+(:mod:`~layered_locomotion.centroidal.dense_qp`).
 
-With ``hpipm`` (default) the QP is solved by a Riccati-based interior point
-on the stage-wise form found by :mod:`~layered_locomotion.centroidal.ocp_structure`.
-Cost terms coupling consecutive stages (the force-rate term) are made
-stage-wise by *lifting*: the variables of stage ``k`` that such terms use are
-copied into extra states of stage ``k + 1`` (``copy_{k+1} = v_k``), so the QP
-has a few more variables but the same solution.
+Two ways to form and solve the QP:
 
-Acceptance rule: an iteration is accepted when its QP reports success and the
-step and multipliers are finite. In real-time-iteration mode
-(``max_iterations = 1``) one accepted iteration is a successful solve;
-otherwise iterations stop when the step ``‖dx‖∞`` and the constraint violation
-are both below ``tolerance``, and reaching the iteration budget is a success
-unless ``require_convergence``. A QP failure or a non-finite value raises
+* sparse (``piqp``, ``casadi.conic`` plugins): CasADi Functions give the
+  sparse QP data; ``hpipm`` gets the stage-wise layout found by
+  :mod:`~layered_locomotion.centroidal.ocp_structure` (cost terms coupling
+  consecutive stages are lifted into copies);
+* dense (``active_set``): for condensed problems, the QP data as dense NumPy
+  arrays and the package's dual active-set solver
+  (:mod:`~layered_locomotion.centroidal.active_set_qp`), warm-started.
+
+Steps are globalised by backtracking on an ℓ1 merit function, with a
+second-order correction tried when the full step fails. Stopping: status
+``converged`` when the step ``‖dx‖∞`` is below ``tolerance`` and the largest
+violation below the feasibility tolerance; ``iteration_budget`` when
+``max_iterations`` is reached (always, in real-time-iteration mode, unless
+that one step already converged). A QP failure or a non-finite value raises
 :class:`~layered_locomotion.exceptions.SolverError`.
 """
 
