@@ -173,7 +173,9 @@ class DenseLinearization:
         """The QP at ``x`` (``lam``: the constraints' multipliers, for the curvature)."""
         evaluated = self._per_iteration(x, p)
         cost, gradient, g, jr_nl, jg_nl = evaluated[:5]
-        h = self._hessian_lin + 2.0 * (jr_nl.T @ (self._w_nl * jr_nl))
+        h = jr_nl.T @ (self._w_nl * jr_nl)
+        h *= 2.0
+        h += self._hessian_lin
         if self._other_curved:
             h += evaluated[5]
         self._a[self._g_nl] = jg_nl
@@ -181,17 +183,17 @@ class DenseLinearization:
         if self.constraint_curvature and lam is not None:
             multipliers = lam[self._g_nl]
             active = np.flatnonzero(multipliers)
-            form_jacobian = None
-            for index in active:
-                if index not in self._forms:
-                    continue
-                if form_jacobian is None:
-                    form_jacobian = self._form_jacobian(x, p)[0]
-                offset, form = self._forms[index]
-                jacobian = form_jacobian[offset : offset + form.shape[0]]
-                if curvature is None:
-                    curvature = np.zeros((self.n_x, self.n_x))
-                curvature += multipliers[index] * (jacobian.T @ (form @ jacobian))
+            with_form = [index for index in active if index in self._forms]
+            if with_form:
+                # Σ λ_i J_iᵀ Q_i J_i as one product: J_activeᵀ (blockdiag(λ_i Q_i) J_active).
+                form_jacobian = self._form_jacobian(x, p)[0]
+                blocks = [self._forms[index] for index in with_form]
+                stacked = np.vstack([form_jacobian[offset: offset + form.shape[0]] for offset, form in blocks])
+                weighted = np.vstack([
+                    multipliers[index] * (form @ form_jacobian[offset: offset + form.shape[0]])
+                    for index, (offset, form) in zip(with_form, blocks)
+                ])
+                curvature = stacked.T @ weighted
             for index in active:
                 if index in self._forms:
                     continue
