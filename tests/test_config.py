@@ -111,8 +111,13 @@ def test_override_and_yaml_errors(tmp_path):
 def test_every_shipped_config_validates(path, monkeypatch):
     from layered_locomotion.config.checks import check_config
 
+    from layered_locomotion.testing.models import robot_available
+
     monkeypatch.chdir(REPO)  # ergoCub's model path is relative to the repository
     config = load_config(path)
+    name = getattr(config.robot, "name", None)
+    if name is not None and not robot_available(name):
+        pytest.skip(f"{name} model absent")  # e.g. ergoCub without ../shared
     check_config(config)  # the robot loads, the scenario's bodies exist, the simulator applies it
     assert config.name
 
