@@ -38,13 +38,16 @@ from layered_locomotion.exceptions import SolverError
 from layered_locomotion.scheduler import build_stack
 from layered_locomotion.scheduler.loop import build_layer
 
-FAST = ["mpc.formulation=condensed", "mpc.sqp.qp_solver=active_set", "mpc.sqp.hessian=exact"]
+# Every SQP option the paths differ in is set, whatever the recorded config says.
+FAST = ["mpc.formulation=condensed", "mpc.sqp.qp_solver=active_set", "mpc.sqp.hessian=exact", "mpc.sqp.tolerance=1e-4"]
 SOLVERS: dict[str, list[str]] = {
     "ipopt": ["mpc.solver=ipopt", "mpc.formulation=knots"],
     "ipopt_condensed": ["mpc.solver=ipopt", "mpc.formulation=condensed"],
-    "sqp_rti_piqp_knots": ["mpc.solver=sqp_rti", "mpc.formulation=knots", "mpc.sqp.qp_solver=piqp"],
+    "sqp_rti_piqp_knots": ["mpc.solver=sqp_rti", "mpc.formulation=knots", "mpc.sqp.qp_solver=piqp",
+                           "mpc.sqp.hessian=gauss_newton", "mpc.sqp.tolerance=1e-6", "mpc.sqp.max_iterations=1"],
     "sqp_dense": [*FAST, "mpc.solver=sqp", "mpc.sqp.max_iterations=20"],
-    "sqp_rti_dense": [*FAST, "mpc.solver=sqp_rti"],
+    "sqp_dense_3": [*FAST, "mpc.solver=sqp", "mpc.sqp.max_iterations=3"],
+    "sqp_rti_dense": [*FAST, "mpc.solver=sqp_rti", "mpc.sqp.max_iterations=1"],
 }
 DEFAULT_FAST_SOLVER = "sqp_dense"
 
