@@ -94,8 +94,9 @@ def base_config(tmp_path: Path) -> Path:
 
 
 def campaign(out: Path, base: Path, **kwargs):
+    # The code's own checkout may be dirty while developing: provenance is tested below on a repo of its own.
     options = dict(trials=2, seed=7, duration_s=2.0, base_config=base, workers=1, quiet=True, plots=False,
-                   trial_function=fake_trial, **GRID)
+                   trial_function=fake_trial, allow_dirty=True, **GRID)
     options.update(kwargs)
     return table1.run_table1(out, **options)
 
@@ -246,7 +247,7 @@ def test_a_killed_process_loses_only_running_trials(tmp_path, base_config):
             return fake_trial(job)
 
         table1.run_table1({str(out)!r}, trials=2, seed=7, duration_s=2.0, base_config={str(base_config)!r},
-                          workers=1, quiet=True, plots=False, trial_function=slow,
+                          workers=1, quiet=True, plots=False, trial_function=slow, allow_dirty=True,
                           payloads=(0.0, 15.0), terrains=("flat", "stairs"), variants=("nominal", "stable"))
     """)
     process = subprocess.Popen([sys.executable, "-c", script])
@@ -432,7 +433,8 @@ def test_one_real_aliengo_trial(tmp_path):
     """A 1.5 s Aliengo trial through the default base config (~10 s)."""
     out = tmp_path / "real"
     cells = table1.run_table1(out, trials=1, payloads=[0], terrains=["flat"], variants=["stable"], duration_s=1.5,
-                              base_config=table1.default_base_config(REPO), workers=1, quiet=True, plots=False)
+                              base_config=table1.default_base_config(REPO), workers=1, quiet=True, plots=False,
+                              allow_dirty=True)
     (record,) = read_trials(out)
     for name in ("success", "fell_time_s", "fallbacks", "wall_time_s", "real_time_factor", "command",
                  "terrain_params", "com_z_error", "seed", "overrides"):
@@ -440,3 +442,58 @@ def test_one_real_aliengo_trial(tmp_path):
     assert record["exception"] is None and record["sim_time_s"] > 0
     assert math.isfinite(record["com_z_error"]) and 0 <= record["com_z_error"] < 0.2
     assert cells[0]["trials"] == 1
+
+
+# ------------------------------------------------------------- provenance
+
+
+def _git_repo(path: Path) -> Path:
+    path.mkdir()
+    for command in (["init", "-q"], ["config", "user.email", "t@t"], ["config", "user.name", "t"]):
+        subprocess.run(["git", "-C", str(path), *command], check=True)
+    (path / "code.py").write_text("x = 1\n")
+    subprocess.run(["git", "-C", str(path), "add", "-A"], check=True)
+    subprocess.run(["git", "-C", str(path), "commit", "-qm", "one"], check=True)
+    return path
+
+
+def test_provenance_records_the_commit_and_refuses_a_dirty_tree(tmp_path):
+    from layered_locomotion.experiments.provenance import provenance
+
+    repo = _git_repo(tmp_path / "repo")
+    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    clean = provenance(repo)
+    assert clean["commit"] == head and clean["dirty"] is False and clean["allow_dirty"] is False
+    assert clean["numpy"] == np.__version__ and clean["casadi"] and clean["mujoco"] and clean["pinocchio"]
+    (repo / "code.py").write_text("x = 2\n")
+    with pytest.raises(ConfigError, match="uncommitted changes"):
+        provenance(repo)
+    dirty = provenance(repo, allow_dirty=True)
+    assert dirty["dirty"] is True and dirty["allow_dirty"] is True
+    assert provenance(tmp_path / "not_a_checkout")["commit"] is None
+
+
+def test_campaign_records_provenance_and_resume_refuses_another_commit(tmp_path, base_config):
+    repo = _git_repo(tmp_path / "repo")
+    out = tmp_path / "run"
+    campaign(out, base_config, allow_dirty=False, source=repo, trials=1)
+    manifest = json.loads((out / "campaign.json").read_text())
+    assert manifest["provenance"]["commit"] and manifest["provenance"]["dirty"] is False
+    (repo / "code.py").write_text("x = 3\n")
+    with pytest.raises(ConfigError, match="uncommitted"):
+        campaign(out, base_config, allow_dirty=False, source=repo, trials=1)
+    subprocess.run(["git", "-C", str(repo), "commit", "-qam", "two"], check=True)
+    with pytest.raises(ConfigError, match="provenance"):
+        campaign(out, base_config, allow_dirty=False, source=repo, trials=1)
+
+
+def test_pooled_std_is_taken_over_every_time_sample():
+    rng = np.random.default_rng(0)
+    samples = [np.abs(rng.normal(0.01 * (i + 1), 0.002, size=100 + 50 * i)) for i in range(3)]
+    records = [{"payload_kg": 0.0, "terrain": "flat", "variant": "stable", "success": True,
+                "com_z_error": float(np.mean(x)), "com_z_error_square_mean": float(np.mean(x**2)),
+                "com_z_error_samples": len(x)} for x in samples]
+    cell = table1.aggregate(records, payloads=[0.0], terrains=["flat"], variants=["stable"])[0]
+    assert cell["com_z_error_std_pooled"] == pytest.approx(float(np.std(np.concatenate(samples))), rel=1e-9)
+    assert cell["com_z_error_std"] == pytest.approx(float(np.std([np.mean(x) for x in samples])))
+    assert "[" in table1.format_table1([cell], variants=["stable"]).splitlines()[-1]

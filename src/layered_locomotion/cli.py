@@ -113,7 +113,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 TABLE1_ONLY = ("trials", "payloads", "terrains", "seed", "duration", "base_config", "set", "executor",
-               "scheduler_address", "quiet", "no_plots")
+               "scheduler_address", "quiet", "no_plots", "allow_dirty")
 
 
 def _cmd_table1(args: argparse.Namespace) -> int:
@@ -150,6 +150,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             scheduler_address=args.scheduler_address,
             quiet=bool(args.quiet),
             plots=not args.no_plots,
+            allow_dirty=bool(args.allow_dirty),
         )
     except KeyboardInterrupt:
         print(f"\ninterrupted: finished trials are in {Path(args.out) / 'trials.jsonl'}; "
@@ -235,6 +236,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="Dask scheduler; without it --executor dask starts a LocalCluster of --workers")
     table1.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     table1.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    table1.add_argument("--allow-dirty", action="store_true",
+                        help="run from a checkout with uncommitted changes (recorded in campaign.json)")
     experiment.set_defaults(handler=_cmd_experiment)
     return parser
 

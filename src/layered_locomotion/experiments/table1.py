@@ -38,6 +38,7 @@ climb within ``D`` (at least 2, at most 4: ``mode: "onto"``).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import json
 import math
@@ -46,7 +47,7 @@ import time as wall
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -61,6 +62,7 @@ from layered_locomotion.experiments.campaign import (
     json_safe,
     run_campaign,
 )
+from layered_locomotion.experiments.provenance import provenance
 from layered_locomotion.experiments.executors import TrialExecutor, make_executor
 
 # ---------------------------------------------------------------- the setup
@@ -244,6 +246,7 @@ class CampaignSettings:
     seed: int
     overrides: tuple[str, ...] = ()
     variant_overrides: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    provenance: Mapping[str, Any] = field(default_factory=dict)
 
     def overrides_for(self, variant: str) -> list[str]:
         """Every override of a trial of ``variant``, after the trial's own."""
@@ -262,6 +265,7 @@ class CampaignSettings:
             "seed": self.seed,
             "overrides": list(self.overrides),
             "variant_overrides": {k: list(v) for k, v in sorted(self.variant_overrides.items()) if v},
+            "provenance": dict(self.provenance),
             "sampling": {
                 "forward_speed": FORWARD_SPEED_RANGE,
                 "yaw_rate": YAW_RATE_RANGE,
@@ -353,16 +357,26 @@ def simulate(config: StackConfig) -> Any:
     return build_stack(config).run()
 
 
-def com_z_errors(log: Mapping[str, np.ndarray]) -> tuple[float | None, float | None]:
-    """Mean and max of |CoM z − reference z| [m] over the rows with a reference."""
+class ComZErrors(NamedTuple):
+    """|CoM z − reference z| [m] over a trial's rows with a reference: mean,
+    max, mean of the squares [m²] and the number of samples (what a std
+    pooled over the samples of many trials needs)."""
+
+    mean: float | None
+    max: float | None
+    square_mean: float | None
+    samples: int
+
+
+def com_z_errors(log: Mapping[str, np.ndarray]) -> ComZErrors:
     com, reference = np.asarray(log["com"], float), np.asarray(log["com_reference"], float)
     if com.ndim != 2 or len(com) == 0:
-        return None, None
+        return ComZErrors(None, None, None, 0)
     rows = np.isfinite(reference[:, 2]) & np.isfinite(com[:, 2])
     if not rows.any():
-        return None, None
+        return ComZErrors(None, None, None, 0)
     error = np.abs(com[rows, 2] - reference[rows, 2])
-    return float(np.mean(error)), float(np.max(error))
+    return ComZErrors(float(np.mean(error)), float(np.max(error)), float(np.mean(error**2)), int(error.size))
 
 
 def ground_heights(config: StackConfig, log: Mapping[str, np.ndarray]) -> tuple[float, float]:
@@ -394,7 +408,7 @@ def run_trial(job: TrialJob, *, simulate: Callable[[StackConfig], Any] = simulat
     began = wall.perf_counter()
     config, overrides, sampled = trial_config(job)
     result = simulate(config)
-    z_mean, z_max = com_z_errors(result.log)
+    z_errors = com_z_errors(result.log)
     ground_max, ground_final = ground_heights(config, result.log)
     record = {
         **_spec_fields(job.spec),
@@ -407,8 +421,10 @@ def run_trial(job: TrialJob, *, simulate: Callable[[StackConfig], Any] = simulat
         "sim_time_s": float(result.sim_time_s),
         "error": result.error,
         "exception": None,
-        "com_z_error": z_mean,
-        "com_z_error_max": z_max,
+        "com_z_error": z_errors.mean,
+        "com_z_error_max": z_errors.max,
+        "com_z_error_square_mean": z_errors.square_mean,
+        "com_z_error_samples": z_errors.samples,
         "ground_height_max_m": ground_max,
         "ground_height_final_m": ground_final,
         "fallbacks": {k: int(v) for k, v in result.fallbacks.items()},
@@ -439,6 +455,8 @@ def failure_record(job: TrialJob, error: str) -> dict[str, Any]:
         "exception": error,
         "com_z_error": None,
         "com_z_error_max": None,
+        "com_z_error_square_mean": None,
+        "com_z_error_samples": 0,
         "ground_height_max_m": None,
         "ground_height_final_m": None,
         "fallbacks": None,
@@ -484,9 +502,11 @@ def aggregate(
     records: Sequence[Mapping[str, Any]], *, payloads: Sequence[float], terrains: Sequence[str], variants: Sequence[str]
 ) -> list[dict[str, Any]]:
     """One entry per (payload, terrain, variant), in terrain, payload, variant
-    order: trials, success rate (fraction), CoM-z error mean and std
-    (population std, over the successful trials; ``None`` without any), and
-    the paper's numbers where it has them."""
+    order: trials, success rate (fraction), CoM-z error mean (of the
+    successful trials' means), two stds — ``com_z_error_std`` across the
+    successful trials' means and ``com_z_error_std_pooled`` over all their
+    time samples (``None`` where a record lacks the samples) — and the
+    paper's numbers where it has them."""
     cells = []
     for terrain in terrains:
         for payload in payloads:
@@ -497,6 +517,7 @@ def aggregate(
                 ]
                 successes = [r for r in mine if r.get("success")]
                 errors = np.array([r["com_z_error"] for r in successes if r.get("com_z_error") is not None], float)
+                pooled = _pooled_std(successes)
                 paper = PAPER.get((terrain, float(payload)), {}).get(variant)
                 cells.append({
                     "payload_kg": float(payload),
@@ -507,6 +528,7 @@ def aggregate(
                     "success_rate": len(successes) / len(mine) if mine else None,
                     "com_z_error_mean": float(np.mean(errors)) if len(errors) else None,
                     "com_z_error_std": float(np.std(errors)) if len(errors) else None,
+                    "com_z_error_std_pooled": pooled,
                     "exceptions": sum(1 for r in mine if r.get("exception")),
                     "paper_success_rate": paper[0] / 100.0 if paper else None,
                     "paper_com_z_error_mean": paper[1] if paper else None,
@@ -515,12 +537,27 @@ def aggregate(
     return cells
 
 
+def _pooled_std(records: Sequence[Mapping[str, Any]]) -> float | None:
+    """Std of |CoM z error| over every time sample of ``records`` [m]."""
+    if not records or any(r.get("com_z_error_square_mean") is None for r in records):
+        return None
+    counts = np.array([r["com_z_error_samples"] for r in records], float)
+    means = np.array([r["com_z_error"] for r in records], float)
+    squares = np.array([r["com_z_error_square_mean"] for r in records], float)
+    total = counts.sum()
+    mean = float(counts @ means / total)
+    return float(np.sqrt(max(counts @ squares / total - mean**2, 0.0)))
+
+
 def _percent(value: float | None) -> str:
     return "—" if value is None else f"{100.0 * value:.0f}"
 
 
-def _error(mean: float | None, std: float | None) -> str:
-    return "—" if mean is None else f"{mean:.3f}±{std:.3f}"
+def _error(mean: float | None, std: float | None, pooled: float | None = None) -> str:
+    """``mean±std`` [m] (4 decimals: the stds are ~1e-4), and the pooled std in brackets."""
+    if mean is None:
+        return "—"
+    return f"{mean:.4f}±{std:.4f}" + (f" [{pooled:.4f}]" if pooled is not None else "")
 
 
 def format_table1(cells: Sequence[Mapping[str, Any]], *, variants: Sequence[str]) -> str:
@@ -536,7 +573,7 @@ def format_table1(cells: Sequence[Mapping[str, Any]], *, variants: Sequence[str]
                "/".join(_percent(c["success_rate"]) for c in mine),
                "/".join(_percent(c["paper_success_rate"]) for c in mine)]
         for cell in mine:
-            row += [_error(cell["com_z_error_mean"], cell["com_z_error_std"]),
+            row += [_error(cell["com_z_error_mean"], cell["com_z_error_std"], cell.get("com_z_error_std_pooled")),
                     _error(cell["paper_com_z_error_mean"], cell["paper_com_z_error_std"])]
         rows.append(row)
     names = [name for _, columns in groups for name in columns]
@@ -553,7 +590,8 @@ def format_table1(cells: Sequence[Mapping[str, Any]], *, variants: Sequence[str]
     def line(values: Sequence[str]) -> str:
         return "  ".join(v.ljust(w) for v, w in zip(values, widths)).rstrip()
 
-    title = "Table I — success rate and CoM-z error (mean±std over successful trials): ours, then the paper's"
+    title = ("Table I — success rate and CoM-z error over the successful trials, ours then the paper's: "
+             "mean±std across trials [std pooled over time samples]")
     body = [line(row) for row in rows]
     return "\n".join([title, "  ".join(top).rstrip(), line(names), line(["-" * w for w in widths]), *body])
 
@@ -697,6 +735,8 @@ def run_table1(
     quiet: bool = False,
     plots: bool = True,
     trial_function: Callable[[TrialJob], dict[str, Any]] = run_trial,
+    allow_dirty: bool = False,
+    source: Path | None = None,
 ) -> list[dict[str, Any]]:
     """Run (or resume) the Table I campaign in ``out_dir`` and return ``results.json``'s cells.
 
@@ -715,6 +755,12 @@ def run_table1(
         quiet: no progress bar and no table print.
         trial_function: job -> record (injectable for tests; must be picklable
             for process/Dask executors).
+        allow_dirty: run from a checkout with uncommitted changes (recorded in
+            ``campaign.json``'s ``provenance``; refused otherwise).
+        source: the code's checkout (default: the one the package runs from).
+
+    ``campaign.json`` records the ``provenance`` (commit, dirty, versions);
+    resuming with another commit or other versions is refused.
     """
     out_dir = Path(out_dir)
     path = Path(base_config) if base_config is not None else default_base_config()
@@ -726,6 +772,7 @@ def run_table1(
     )
     _check_settings(settings, variants)
     specs = make_specs(trials=trials, payloads=payloads, terrains=terrains, variants=variants, seed=seed)
+    settings = dataclasses.replace(settings, provenance=provenance(source, allow_dirty=allow_dirty))
     jobs = [TrialJob(spec, settings) for spec in specs]
     progress = _Progress(len(jobs), variants, quiet=quiet)
     with campaign_lock(out_dir):
