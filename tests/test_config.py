@@ -115,9 +115,8 @@ def test_every_shipped_config_validates(path, monkeypatch):
 
     monkeypatch.chdir(REPO)  # ergoCub's model path is relative to the repository
     config = load_config(path)
-    name = getattr(config.robot, "name", None)
-    if name is not None and not robot_available(name):
-        pytest.skip(f"{name} model absent")  # e.g. ergoCub without ../shared
+    if config.robot.kind == "model" and not robot_available(config.robot.name):
+        pytest.skip(f"{config.robot.name} model absent")  # e.g. ergoCub without ../shared
     check_config(config)  # the robot loads, the scenario's bodies exist, the simulator applies it
     assert config.name
 
