@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 import traceback
+import warnings
 from pathlib import Path
 
 from layered_locomotion.exceptions import ConfigError, LayeredLocomotionError
@@ -242,8 +243,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    return f"warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    warnings.formatwarning = _one_line_warning  # a CLI's warnings are for its user, not a traceback
     try:
         return args.handler(args)
     except LayeredLocomotionError as error:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import copy
 import difflib
 import re
 import types
 import typing
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -295,10 +297,45 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
 
 
 def load_config(path: str | Path, *, overrides: Sequence[str] = ()) -> StackConfig:
-    """Read a YAML stack config, apply ``dotted.key=value`` overrides, validate it."""
+    """Read a YAML stack config, apply ``dotted.key=value`` overrides, validate it.
+
+    An override that swaps a layer's ``kind`` (``--set mpc.kind=nominal``)
+    drops the file's options of that layer that the new kind does not have
+    (e.g. the stable MPC's ``adaptation_gain``), with a warning naming them;
+    options given by ``--set`` are never dropped.
+    """
     parsed = [parse_override(text) for text in overrides]
-    data = apply_overrides(read_yaml(path), overrides)
+    original = read_yaml(path)
+    data = apply_overrides(copy.deepcopy(original), overrides)
+    _drop_options_of_a_swapped_kind(original, data, parsed)
     return config_from_dict(data, source=str(path), overrides=parsed)
+
+
+class KindSwapWarning(UserWarning):
+    """Options of a layer were dropped because ``--set`` changed its kind."""
+
+
+def _drop_options_of_a_swapped_kind(original: Mapping[str, Any], data: dict[str, Any], overrides) -> None:
+    for layer in LAYERS:
+        if not any(o.parts == (layer, "kind") for o in overrides):
+            continue
+        before, after = original.get(layer), data.get(layer)
+        if not (isinstance(before, Mapping) and isinstance(after, dict)) or before.get("kind") == after.get("kind"):
+            continue
+        try:
+            fields = set(config_class(layer, str(after.get("kind"))).model_fields)
+        except PluginError:
+            return  # the unknown kind is reported by validation
+        given = {o.parts[1] for o in overrides if len(o.parts) > 1 and o.parts[0] == layer}
+        dropped = sorted(key for key in after if key not in fields and key not in given and key in before)
+        for key in dropped:
+            del after[key]
+        if dropped:
+            warnings.warn(
+                f"{layer}.kind {before.get('kind')!r} -> {after.get('kind')!r}: dropped the file's "
+                f"{before.get('kind')}-only options {', '.join(f'{layer}.{k}' for k in dropped)}",
+                KindSwapWarning, stacklevel=3,
+            )
 
 
 def dump_config(config: StackConfig) -> str:
