@@ -42,3 +42,9 @@ class SolverError(LayeredLocomotionError, RuntimeError):
 class InfeasibleRequestError(LayeredLocomotionError, ValueError):
     """A request cannot be satisfied as stated (e.g. a footstep plan that ends
     before the requested duration, or a horizon shorter than one knot)."""
+
+
+class WorkerError(LayeredLocomotionError, RuntimeError):
+    """A layer's worker process (``schedule.parallel``) failed: it died, or its
+    layer raised something other than a :class:`SolverError`. The message says
+    which layer and what happened."""

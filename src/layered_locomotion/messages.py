@@ -9,6 +9,7 @@ consumer can tell how old it is.
 from __future__ import annotations
 
 import bisect
+import copyreg
 import functools
 import math
 from fractions import Fraction
@@ -22,6 +23,20 @@ from layered_locomotion.exceptions import InfeasibleRequestError
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 """Gravity acceleration in the world frame [m/s^2]."""
+
+
+def _mapping_proxy(items: dict) -> MappingProxyType:
+    return MappingProxyType(items)
+
+
+def _reduce_mapping_proxy(proxy: MappingProxyType) -> tuple:
+    # By a module-level function: the type itself has no importable name.
+    return _mapping_proxy, (dict(proxy),)
+
+
+# Messages hold read-only mappings; pickle refuses MappingProxyType, and messages
+# must cross to a worker process (``schedule.parallel``).
+copyreg.pickle(MappingProxyType, _reduce_mapping_proxy)
 
 
 def _frozen_array(value: object, *, shape: tuple[int, ...] | None = None) -> np.ndarray:

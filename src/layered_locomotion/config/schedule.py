@@ -7,10 +7,22 @@ from fractions import Fraction
 
 from typing import Any
 
-from pydantic import Field, NonNegativeInt, PositiveFloat, SerializerFunctionWrapHandler, model_serializer, model_validator
+from pydantic import (
+    Field,
+    NonNegativeInt,
+    PositiveFloat,
+    SerializerFunctionWrapHandler,
+    ValidationInfo,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from layered_locomotion.config.layer import StrictModel
 from layered_locomotion.registry import LAYERS
+
+PARALLEL_LAYERS: tuple[str, ...] = ("mpc",)
+"""Layers that ``schedule.parallel`` may name."""
 
 
 def exact_ratio(numerator: float, denominator: float) -> Fraction:
@@ -64,6 +76,12 @@ class ScheduleConfig(StrictModel):
         real_time: pace the loop to the wall clock (sleeps only; never changes
             what the controllers compute).
         seed: seed of the run's random generator.
+        parallel: layers stepped in a worker process (on another core) instead
+            of in the loop. Only the MPC, and only with ``delay_ticks.mpc >= 1``:
+            its output made at tick k is consumed at tick k + delay, so the
+            worker is handed the inputs of tick k and the loop waits for the
+            result at tick k + delay; the run is bit-identical to the serial
+            run with the same delay.
     """
 
     base_rate_hz: PositiveFloat = 1000.0
@@ -73,6 +91,30 @@ class ScheduleConfig(StrictModel):
     duration_s: PositiveFloat = 10.0
     real_time: bool = False
     seed: int = 0
+    parallel: list[str] = Field(default_factory=list)
+
+    @field_validator("parallel")
+    @classmethod
+    def _parallel_is_exact(cls, layers: list[str], info: ValidationInfo) -> list[str]:
+        for layer in layers:
+            if layer not in PARALLEL_LAYERS:
+                raise ValueError(
+                    f"{layer!r} cannot run in a worker process; only {', '.join(PARALLEL_LAYERS)} can "
+                    "(its inputs are known when it fires and its output is consumed with a fixed delay)"
+                )
+        if len(set(layers)) != len(layers):
+            raise ValueError(f"{layers}: a layer is listed twice")
+        delays = info.data.get("delay_ticks")
+        for layer in layers:
+            # Without a delay the output is needed in the tick it is made: a worker
+            # would only add a round trip, and overlap would change the result.
+            if delays is not None and getattr(delays, layer) < 1:
+                raise ValueError(
+                    f"{layer} runs in a worker only when its output is consumed later: "
+                    f"set delay_ticks.{layer} >= 1 (it is {getattr(delays, layer)}); "
+                    "the output made at tick k is then used from tick k + delay"
+                )
+        return layers
 
     @model_validator(mode="before")
     @classmethod

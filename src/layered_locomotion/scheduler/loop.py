@@ -17,6 +17,13 @@ Rules (checked by tests):
 * the layers see the measurement through :class:`~layered_locomotion.scheduler.faults.FaultInjector`
   (noise, NaN samples); a measurement that is not finite is replaced by the last
   finite one, counted per layer that used it in ``RunResult.held_measurements``;
+* a layer named in ``schedule.parallel`` (the MPC, with ``delay_ticks >= 1``)
+  steps in a worker process: it is sent the inputs of tick k when it fires
+  and the loop waits for its output at the start of tick k + delay, before
+  the holds advance, so every consumer sees what the serial run shows it;
+  outputs still pending when the loop ends are collected too (their solves
+  are recorded as in the serial run); a worker that dies stops the run with
+  ``error`` saying so;
 * any other exception stops the run, but :meth:`Stack.run` still returns a
   result with what was recorded and ``error`` naming the exception and where
   it was raised.
@@ -25,16 +32,15 @@ Rules (checked by tests):
 from __future__ import annotations
 
 import time as wall
-import traceback
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from layered_locomotion.config.checks import check_config
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.stack import StackConfig
-from layered_locomotion.exceptions import LayeredLocomotionError, SolverError
+from layered_locomotion.exceptions import ConfigError, LayeredLocomotionError, SolverError
 from layered_locomotion.interfaces import (
     CentroidalMpc,
     SimulationBackend,
@@ -47,6 +53,7 @@ from layered_locomotion.scheduler.faults import FaultInjector
 from layered_locomotion.scheduler.holds import Hold
 from layered_locomotion.scheduler.mpc_solves import MpcSolveLog, constraint_summary
 from layered_locomotion.scheduler.recorder import Recorder
+from layered_locomotion.scheduler.worker import LayerWorker, failure_report
 
 ProgressCallback = Callable[[int, int], None]
 """Called as ``progress(ticks_done, ticks_total)``."""
@@ -130,7 +137,12 @@ class RunResult:
 
 
 class Stack:
-    """Four built layers and the schedule that drives them."""
+    """Four built layers and the schedule that drives them.
+
+    ``rng_states``: layer -> ``bit_generator.state`` of the generator when that
+    layer was built (set by :func:`build_stack`); a layer in
+    ``schedule.parallel`` is rebuilt from it in its worker process.
+    """
 
     def __init__(
         self,
@@ -140,8 +152,10 @@ class Stack:
         mpc: CentroidalMpc,
         wbc: WholeBodyController,
         sim: SimulationBackend,
+        rng_states: Mapping[str, dict[str, Any]] | None = None,
     ) -> None:
         self.config = config
+        self.rng_states = dict(rng_states or {})
         self.schedule = config.schedule
         self.planner = planner
         self.mpc = mpc
@@ -177,24 +191,51 @@ class Stack:
         n_ticks = schedule.n_ticks
         start = wall.perf_counter()
 
-        def timed(layer: str, call: Callable[[], Any]) -> Any:
+        def count_call(layer: str) -> None:
             counts[layer] += 1
             if layer in held and faults.holding:
                 held[layer] += 1
+
+        def timed(layer: str, call: Callable[[], Any]) -> Any:
+            count_call(layer)
             began = wall.perf_counter()
             try:
                 return call()
             finally:
                 solve_times[layer].append(wall.perf_counter() - began)
 
+        remote: LayerWorker | None = None
+
+        def collect_mpc(until_tick: float) -> None:
+            # The worker's outputs due by ``until_tick``, handled as the serial path handles them.
+            assert remote is not None
+            while (made_at := remote.next_tick()) is not None and made_at + mpc_hold.delay_ticks <= until_tick:
+                output = remote.collect()
+                solve_times["mpc"].append(output.duration_s)
+                if output.solver_error is not None:
+                    fallbacks["mpc"] += 1  # keep holding the previous output
+                    continue
+                solution = output.value
+                if solution.fallback:
+                    fallbacks["mpc"] += 1
+                mpc_hold.put(solution, tick=made_at)
+                mpc_solves.record(solution, time=schedule.time_of(made_at))
+
         try:
+            if "mpc" in schedule.parallel:
+                remote = self._mpc_worker()
+                start = wall.perf_counter()  # the worker's start-up is build time, not run time
             truth: RobotState = self.sim.reset(plan=self.planner.initial_plan())
             state = faults.measure(truth)  # what the controllers see
             for layer in (self.planner, self.mpc, self.wbc):
                 layer.reset(initial_state=state)
+            if remote is not None:
+                remote.reset(initial_state=state)
             recorder.record(truth, plan_hold.value, mpc_hold.value, None)
             for tick in range(n_ticks):
                 now = schedule.time_of(tick)
+                if remote is not None:
+                    collect_mpc(tick)
                 for hold in (plan_hold, mpc_hold, wbc_hold):
                     hold.advance(tick)
                 if tick % self.periods["planner"] == 0:
@@ -204,6 +245,9 @@ class Stack:
                     if faults.layer_fails("mpc"):
                         injected["mpc"] += 1
                         fallbacks["mpc"] += 1  # as for a SolverError: the previous output stays held
+                    elif remote is not None:
+                        count_call("mpc")
+                        remote.submit(state, plan_hold.value, tick=tick, time=now)
                     else:
                         try:
                             solution = timed(
@@ -253,12 +297,13 @@ class Stack:
                     progress(tick + 1, n_ticks)
             else:
                 tick = n_ticks
-        except LayeredLocomotionError as failure:
-            error = f"{type(failure).__name__}: {failure}"
+            if remote is not None:
+                collect_mpc(float("inf"))  # solves the serial run made (and recorded) too
         except Exception as failure:  # a bug in a layer: report it, keep what was recorded
-            where = traceback.extract_tb(failure.__traceback__)[-1]
-            error = f"unexpected {type(failure).__name__} at {where.filename}:{where.lineno}: {failure}"
+            error = failure_report(failure)
         finally:
+            if remote is not None:
+                remote.close()
             self.sim.close()
         sim_warnings = dict(self.sim.warning_counts())
         fallbacks["wbc"] += self.wbc.fallback_count  # failures the controller handled itself
@@ -280,6 +325,15 @@ class Stack:
             held_measurements=held,
             sim_warnings=sim_warnings,
         )
+
+    def _mpc_worker(self) -> LayerWorker:
+        if "mpc" not in self.rng_states:
+            raise ConfigError(
+                "a layer run in a worker is rebuilt from the generator state build_stack() gave it; "
+                "build this stack with build_stack()",
+                path="schedule.parallel",
+            )
+        return LayerWorker(config=self.config, layer="mpc", rng_state=self.rng_states["mpc"])
 
 
 def layer_context(config: StackConfig, layer: str, rng: np.random.Generator) -> BuildContext:
@@ -304,5 +358,8 @@ def build_stack(config: StackConfig) -> Stack:
     build every layer of it (imports the heavy implementations)."""
     check_config(config)
     rng = np.random.default_rng(config.schedule.seed)
-    layers = {layer: build_layer(config, layer, rng=rng) for layer in LAYERS}
-    return Stack(config=config, **layers)
+    layers, rng_states = {}, {}
+    for layer in LAYERS:  # in order, all from one generator
+        rng_states[layer] = rng.bit_generator.state
+        layers[layer] = build_layer(config, layer, rng=rng)
+    return Stack(config=config, rng_states=rng_states, **layers)

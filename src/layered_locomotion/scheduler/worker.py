@@ -1,0 +1,198 @@
+"""A layer stepped in a worker process (``schedule.parallel``).
+
+The worker builds its own copy of the layer from the stack's config, with the
+random generator in the state :func:`~layered_locomotion.scheduler.build_stack`
+gave the serial layer, so both copies start identical. The loop sends it the
+inputs of tick k and collects the output when it is due (tick k + delay); the
+worker steps the requests in the order they were sent, so it sees exactly the
+sequence of calls the serial layer would have seen.
+
+The ``spawn`` start method is used: CasADi, MuJoCo and BLAS thread pools are
+not safe to fork.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import time as wall
+import traceback
+from collections import deque
+from multiprocessing.connection import Connection
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from layered_locomotion.config.stack import StackConfig
+from layered_locomotion.exceptions import LayeredLocomotionError, SolverError, WorkerError
+
+POLL_S = 0.2
+"""How often a waiting loop checks that the worker is still alive [s]."""
+
+START_TIMEOUT_S = 300.0
+"""Longest wait for the worker to import and build its layer [s]."""
+
+
+def failure_report(failure: BaseException) -> str:
+    """The run's ``error`` text for ``failure``, as the serial loop words it."""
+    if isinstance(failure, LayeredLocomotionError):
+        return f"{type(failure).__name__}: {failure}"
+    where = traceback.extract_tb(failure.__traceback__)[-1]
+    return f"unexpected {type(failure).__name__} at {where.filename}:{where.lineno}: {failure}"
+
+
+def _serve(connection: Connection, config: StackConfig, layer: str, rng_state: dict[str, Any]) -> None:
+    # Ctrl-C reaches the whole process group: the parent shuts the worker down.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from layered_locomotion.scheduler.loop import build_layer
+
+    try:
+        rng = np.random.Generator(getattr(np.random, rng_state["bit_generator"])())
+        rng.bit_generator.state = rng_state
+        built = build_layer(config, layer, rng=rng)
+    except BaseException as failure:  # reported to the parent, which stops the run
+        connection.send(("error", failure_report(failure)))
+        return
+    connection.send(("ready",))
+    while True:
+        try:
+            message = connection.recv()
+        except EOFError:  # the parent is gone
+            return
+        verb = message[0]
+        if verb == "stop":
+            return
+        began = wall.perf_counter()
+        try:
+            if verb == "reset":
+                built.reset(initial_state=message[1])
+                connection.send(("done",))
+            else:  # "step": (verb, inputs, tick, time)
+                output = built.step(*message[1], tick=message[2], time=message[3])
+                duration = wall.perf_counter() - began
+                connection.send(("output", output, built.fallback_count, duration))
+        except SolverError as error:
+            # Not the exception itself: its keyword-only constructor does not unpickle.
+            connection.send(("solver_error", str(error), error.problem, error.status, wall.perf_counter() - began))
+        except Exception as failure:
+            connection.send(("error", failure_report(failure)))
+
+
+class WorkerOutput(NamedTuple):
+    """What one step in the worker gave.
+
+    Attributes:
+        value: the layer's output (None when it raised a :class:`SolverError`).
+        solver_error: the :class:`SolverError` the layer raised, if it did.
+        duration_s: wall-clock duration of the step in the worker [s].
+    """
+
+    value: Any
+    solver_error: SolverError | None
+    duration_s: float
+
+
+class LayerWorker:
+    """One layer in a worker process; use as a context manager (always shut down).
+
+    Args:
+        config: the stack's config (the worker builds ``layer`` from it).
+        layer: layer name, e.g. ``"mpc"``.
+        rng_state: ``bit_generator.state`` of the generator the serial build
+            handed this layer (:attr:`Stack.rng_states`).
+    """
+
+    def __init__(self, *, config: StackConfig, layer: str, rng_state: dict[str, Any]) -> None:
+        self.layer = layer
+        self.fallback_count = 0
+        self._requests: deque[int] = deque()
+        context = multiprocessing.get_context("spawn")
+        self._connection, child = context.Pipe()
+        self._process = context.Process(
+            target=_serve, args=(child, config, layer, rng_state), name=f"layered_locomotion-{layer}", daemon=True
+        )
+        self._process.start()
+        child.close()
+        try:
+            self._expect("ready", timeout_s=START_TIMEOUT_S)
+        except BaseException:
+            self.close()
+            raise
+
+    def __enter__(self) -> "LayerWorker":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _died(self) -> WorkerError:
+        self._process.join(timeout=1.0)  # let the exit code arrive
+        return WorkerError(f"{self.layer} worker process died (exit code {self._process.exitcode})")
+
+    def _receive(self, timeout_s: float | None = None) -> tuple:
+        waited = 0.0
+        while not self._connection.poll(POLL_S):
+            waited += POLL_S
+            if not self._process.is_alive():
+                raise self._died()
+            if timeout_s is not None and waited >= timeout_s:
+                raise WorkerError(f"{self.layer} worker process did not answer within {timeout_s:g} s")
+        try:
+            reply = self._connection.recv()
+        except EOFError:
+            raise self._died() from None
+        if reply[0] == "error":
+            raise WorkerError(f"{self.layer} worker: {reply[1]}")
+        return reply
+
+    def _expect(self, verb: str, *, timeout_s: float | None = None) -> tuple:
+        reply = self._receive(timeout_s)
+        if reply[0] != verb:
+            raise WorkerError(f"{self.layer} worker answered {reply[0]!r} where {verb!r} was due")
+        return reply
+
+    def reset(self, *, initial_state: Any) -> None:
+        """Reset the worker's layer (waits for it)."""
+        self._connection.send(("reset", initial_state))
+        self._expect("done")
+        self.fallback_count = 0
+
+    def submit(self, *inputs: Any, tick: int, time: float) -> None:
+        """Start ``layer.step(*inputs, tick=tick, time=time)`` in the worker."""
+        self._connection.send(("step", inputs, tick, time))
+        self._requests.append(tick)
+
+    def next_tick(self) -> int | None:
+        """Tick of the oldest request whose output is not collected yet."""
+        return self._requests[0] if self._requests else None
+
+    def collect(self) -> WorkerOutput:
+        """Wait for the oldest request's output.
+
+        Raises:
+            WorkerError: the worker died or its layer raised anything but a
+                :class:`SolverError` (that one is returned, as the serial loop
+                catches it).
+        """
+        self._requests.popleft()
+        reply = self._receive()
+        if reply[0] == "solver_error":
+            _, message, problem, status, duration = reply
+            error = SolverError("", problem=problem, status=status)
+            error.args = (message,)  # the worker's full message, not re-wrapped
+            return WorkerOutput(None, error, duration)
+        _, output, self.fallback_count, duration = reply
+        return WorkerOutput(output, None, duration)
+
+    def close(self) -> None:
+        """Stop the worker (politely, then by force); idempotent."""
+        if self._process.is_alive():
+            try:
+                self._connection.send(("stop",))
+            except (BrokenPipeError, OSError):
+                pass
+            self._process.join(timeout=5.0)
+            if self._process.is_alive():
+                self._process.terminate()
+                self._process.join(timeout=5.0)
+        self._connection.close()
