@@ -19,6 +19,8 @@ is the absolute body pose. URDF roots have an identity placement.
 
 from __future__ import annotations
 
+import math
+
 from typing import NamedTuple
 
 import numpy as np
@@ -108,6 +110,9 @@ class FloatingBaseConvention:
         self._root_rotation = quat_to_matrix(self._root_quat)
         self._root_translation = np.asarray(root_translation, dtype=float).copy()
         self._joint_offsets = np.asarray(joint_offsets, dtype=float).copy()
+        # As Python floats: the same IEEE arithmetic as on NumPy scalars, without
+        # their per-operation overhead (these run at the sim rate).
+        self._root_quat_inverse = quat_conjugate(self._root_quat).tolist()
         self.nq = 7 + self._joint_offsets.size
         self.nv = 6 + self._joint_offsets.size
 
@@ -121,9 +126,10 @@ class FloatingBaseConvention:
         """Pinocchio ``(q, v)`` of a MuJoCo ``(qpos, qvel)``; the base quaternion is normalised."""
         qpos = self._check("qpos", qpos, self.nq)
         qvel = self._check("qvel", qvel, self.nv)
-        quat = qpos[3:7] / np.linalg.norm(qpos[3:7])
+        base = qpos[3:7]
+        quat = (base / math.sqrt(base.dot(base))).tolist()  # np.linalg.norm's own formula
         rotation = quat_to_matrix(quat)
-        local_quat = quat_multiply(quat_conjugate(self._root_quat), quat)
+        local_quat = quat_multiply(self._root_quat_inverse, quat)
 
         q = np.empty(self.nq)
         q[:3] = self._root_rotation.T @ (qpos[:3] - self._root_translation)

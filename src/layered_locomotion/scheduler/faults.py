@@ -27,7 +27,8 @@ def state_is_finite(state: RobotState) -> bool:
     c = state.centroidal
     arrays = [c.com_position, c.linear_momentum, c.angular_momentum, *state.contact_positions.values()]
     arrays += [a for a in (state.qpos, state.qvel) if a is not None]
-    return all(np.all(np.isfinite(a)) for a in arrays)
+    # One pass over all of them: this runs every sim tick.
+    return bool(np.isfinite(np.concatenate(arrays, axis=None)).all())
 
 
 class FaultInjector:

@@ -121,6 +121,7 @@ class MujocoSimulator(SimulationBackend):
         ]
         self.com_force = np.asarray(scenario.com_force, dtype=float)
         self.com_force_start = scenario.com_force_start_s
+        self._com_force_on = bool(np.any(self.com_force))
 
         # Robot bodies/geoms by name: the scene's indices may differ from robot.mj_model's.
         self.contact_bodies = [
@@ -151,6 +152,9 @@ class MujocoSimulator(SimulationBackend):
         self.kd = robot.joint_kd * config.pd_gain_scale
         self.pin_data = robot.pin_model.createData()
         self._applied = np.zeros(m.nv)
+        self._wrench = np.zeros(6)  # mj_contactForce's output, reused
+        self._zero3 = np.zeros(3)
+        self._contact_offsets = [np.asarray(offset, dtype=float) for offset in robot.contact_offsets]
         self._recorder = None
         self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
         self._warnings = dict.fromkeys(_WARNINGS, 0)  # MuJoCo's warnings so far this run
@@ -192,11 +196,11 @@ class MujocoSimulator(SimulationBackend):
     def _collect_warnings(self) -> None:
         # Moved into our counters and zeroed, so that each occurrence is seen
         # (MuJoCo passes the text to the handler only when its counter is 0).
-        for warning in _WARNINGS:
-            stat = self.data.warning[warning]
-            if stat.number:
-                self._warnings[warning] += int(stat.number)
-                stat.number = 0
+        numbers = self.data.warning.number  # a view of MjData's counters
+        if numbers.any():
+            for index in np.flatnonzero(numbers).tolist():
+                self._warnings[_WARNINGS[index]] += int(numbers[index])
+            numbers[:] = 0
 
     def warning_counts(self) -> dict[str, int]:
         return {warning.name: count for warning, count in self._warnings.items() if count}
@@ -236,11 +240,11 @@ class MujocoSimulator(SimulationBackend):
         m, d = self.model, self.data
         applied = self._applied
         applied[:] = 0.0
-        zero = np.zeros(3)
+        zero = self._zero3
         for push in self.pushes:
             if push.active(time):
                 mujoco.mj_applyFT(m, d, push.force, zero, d.xipos[push.body], push.body, applied)
-        if time >= self.com_force_start - 1e-9 and np.any(self.com_force):
+        if self._com_force_on and time >= self.com_force_start - 1e-9:
             point = d.subtree_com[self.root_body]
             mujoco.mj_applyFT(m, d, self.com_force, zero, point, self.root_body, applied)
         return applied
@@ -263,29 +267,32 @@ class MujocoSimulator(SimulationBackend):
         touching = np.zeros(n_feet, dtype=bool)
         if d.ncon == 0:
             return forces, touching, False
-        geoms = d.contact.geom
+        contact = d.contact  # each attribute access builds a wrapper: once
+        geoms = contact.geom
         ground = self.ground_geom[geoms]
-        with_ground = ground[:, 0] ^ ground[:, 1]  # exactly one side is the ground
-        robot_geom = np.where(ground[:, 0], geoms[:, 1], geoms[:, 0])
-        foot = self.geom_foot[robot_geom]
+        ground_first = ground[:, 0]
+        with_ground = ground_first ^ ground[:, 1]  # exactly one side is the ground
+        foot = self.geom_foot[np.where(ground_first, geoms[:, 1], geoms[:, 0])]
+        on_foot = with_ground & (foot >= 0)
         # Listed up to the geoms' margin away; touching means penetrating.
-        touches = with_ground & (d.contact.dist <= 0.0)
-        other = bool(np.any(touches & (foot == -1)))
-        touching[foot[touches & (foot >= 0)]] = True
-        rows = np.flatnonzero(with_ground & (foot >= 0))  # forces: every active contact row
-        frames = d.contact.frame
-        wrench = np.zeros(6)
-        for row in rows:
-            mujoco.mj_contactForce(m, d, int(row), wrench)
-            # Contact frame rows are the axes; the force acts on geom2 along +normal.
-            sign = 1.0 if ground[row, 0] else -1.0
-            forces[foot[row]] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
+        touches = with_ground & (contact.dist <= 0.0)
+        other = bool((touches & (foot == -1)).any())
+        touching[foot[touches & on_foot]] = True
+        rows = np.flatnonzero(on_foot).tolist()  # forces: every active contact row
+        if rows:
+            frames = contact.frame
+            wrench = self._wrench
+            for row in rows:
+                mujoco.mj_contactForce(m, d, row, wrench)
+                # Contact frame rows are the axes; the force acts on geom2 along +normal.
+                sign = 1.0 if ground_first[row] else -1.0
+                forces[foot[row]] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
         return forces, touching, other
 
     def _measure(self, tick: int) -> RobotState:
         d, robot = self.data, self.robot
         qpos, qvel = d.qpos.copy(), d.qvel.copy()
-        finite = bool(np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel)))
+        finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
         if finite:
             q, v = robot.mujoco_to_pinocchio(qpos, qvel)
             momentum = pin.computeCentroidalMomentum(robot.pin_model, self.pin_data, q, v)
@@ -294,9 +301,10 @@ class MujocoSimulator(SimulationBackend):
             centroidal = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))
         forces, touching, other = self._ground_contacts()
         positions, rotations = {}, {}
-        for name, body, offset in zip(robot.contact_names, self.contact_bodies, robot.contact_offsets):
-            rotation = d.xmat[body].reshape(3, 3).copy()
-            positions[name] = d.xpos[body] + rotation @ offset
+        xpos, xmat = d.xpos, d.xmat  # views: fetched once
+        for name, body, offset in zip(robot.contact_names, self.contact_bodies, self._contact_offsets):
+            rotation = xmat[body].reshape(3, 3).copy()  # the view changes with the next step
+            positions[name] = xpos[body] + rotation @ offset
             rotations[name] = rotation
         state = RobotState(
             tick=tick,
