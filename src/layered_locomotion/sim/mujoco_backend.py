@@ -147,11 +147,14 @@ class MujocoSimulator(SimulationBackend):
             self.geom_foot[geom] = index
         # Ground: every geom welded to the world (floor and terrain).
         self.ground_geom = m.body_weldid[m.geom_bodyid] == 0
+        self.ground_geom_list: list[bool] = self.ground_geom.tolist()  # per-step lookups
+        self.geom_foot_list: list[int] = self.geom_foot.tolist()
 
         self.kp = robot.joint_kp * config.pd_gain_scale
         self.kd = robot.joint_kd * config.pd_gain_scale
         self.pin_data = robot.pin_model.createData()
         self._applied = np.zeros(m.nv)
+        self._mass = robot.mass  # a sum over the bodies: once
         self._wrench = np.zeros(6)  # mj_contactForce's output, reused
         self._zero3 = np.zeros(3)
         self._contact_offsets = [np.asarray(offset, dtype=float) for offset in robot.contact_offsets]
@@ -264,30 +267,36 @@ class MujocoSimulator(SimulationBackend):
         m, d = self.model, self.data
         n_feet = len(self.foot_geoms)
         forces = np.zeros((n_feet, 3))
-        touching = np.zeros(n_feet, dtype=bool)
+        touching = [False] * n_feet
+        other = False
         if d.ncon == 0:
-            return forces, touching, False
+            return forces, np.array(touching), other
+        # A handful of contacts: plain Python on lists beats NumPy's per-call
+        # overhead here (this runs every sim step).
         contact = d.contact  # each attribute access builds a wrapper: once
-        geoms = contact.geom
-        ground = self.ground_geom[geoms]
-        ground_first = ground[:, 0]
-        with_ground = ground_first ^ ground[:, 1]  # exactly one side is the ground
-        foot = self.geom_foot[np.where(ground_first, geoms[:, 1], geoms[:, 0])]
-        on_foot = with_ground & (foot >= 0)
-        # Listed up to the geoms' margin away; touching means penetrating.
-        touches = with_ground & (contact.dist <= 0.0)
-        other = bool((touches & (foot == -1)).any())
-        touching[foot[touches & on_foot]] = True
-        rows = np.flatnonzero(on_foot).tolist()  # forces: every active contact row
-        if rows:
-            frames = contact.frame
-            wrench = self._wrench
-            for row in rows:
-                mujoco.mj_contactForce(m, d, row, wrench)
-                # Contact frame rows are the axes; the force acts on geom2 along +normal.
-                sign = 1.0 if ground_first[row] else -1.0
-                forces[foot[row]] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
-        return forces, touching, other
+        ground, geom_foot = self.ground_geom_list, self.geom_foot_list
+        frames, wrench = None, self._wrench
+        for row, ((geom1, geom2), dist) in enumerate(zip(contact.geom.tolist(), contact.dist.tolist())):
+            ground_first = ground[geom1]
+            if ground_first == ground[geom2]:
+                continue  # not exactly one side is the ground
+            foot = geom_foot[geom2 if ground_first else geom1]
+            # Listed up to the geoms' margin away; touching means penetrating.
+            if foot == -1:
+                other = other or dist <= 0.0
+                continue
+            if foot < 0:
+                continue
+            if dist <= 0.0:
+                touching[foot] = True
+            # Forces: every active contact row.
+            if frames is None:
+                frames = contact.frame
+            mujoco.mj_contactForce(m, d, row, wrench)
+            # Contact frame rows are the axes; the force acts on geom2 along +normal.
+            sign = 1.0 if ground_first else -1.0
+            forces[foot] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
+        return forces, np.array(touching), other
 
     def _measure(self, tick: int) -> RobotState:
         d, robot = self.data, self.robot
@@ -309,7 +318,7 @@ class MujocoSimulator(SimulationBackend):
         state = RobotState(
             tick=tick,
             time=tick * self.base_dt,
-            mass=robot.mass,
+            mass=self._mass,
             centroidal=centroidal,
             contact_positions=positions,
             contact_rotations=rotations,
