@@ -37,6 +37,7 @@ class Recorder:
         self._solutions: list[MpcSolution | None] = []
         self._ticks: list[int] = []
         self._contact_names: list[str] = []
+        self._contact_columns: dict[str, tuple[list, list, list]] = {}  # contact -> its three columns
 
     def record(
         self,
@@ -55,11 +56,15 @@ class Recorder:
         self._ticks.append(state.tick)
         if not self._contact_names:
             self._contact_names = list(state.contact_positions)
+        columns = self._contact_columns
         for name, position in state.contact_positions.items():
-            row[f"contact/{name}"].append(position)
-            row[f"active/{name}"].append(bool(state.contacts_active[name]))
+            if name not in columns:  # the column lists, found once (this runs every sim tick)
+                columns[name] = (row[f"contact/{name}"], row[f"active/{name}"], row[f"force/{name}"])
+            positions, active, forces = columns[name]
+            positions.append(position)
+            active.append(bool(state.contacts_active[name]))
             measured = None if state.contact_forces is None else state.contact_forces.get(name)
-            row[f"force/{name}"].append(np.full(3, np.nan) if measured is None else measured)
+            forces.append(np.full(3, np.nan) if measured is None else measured)
         if state.qpos is not None:
             row["base_position"].append(state.qpos[:3])
             row["base_quaternion"].append(state.qpos[3:7])
