@@ -14,6 +14,7 @@ not safe to fork.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 import time as wall
 import traceback
@@ -28,6 +29,10 @@ from layered_locomotion.exceptions import LayeredLocomotionError, SolverError, W
 
 POLL_S = 0.2
 """How often a waiting loop checks that the worker is still alive [s]."""
+
+SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+"""The worker's environment: it is to use one core, and thread pools of its own
+would compete with the loop's core (OpenBLAS's idle threads spin)."""
 
 START_TIMEOUT_S = 300.0
 """Longest wait for the worker to import and build its layer [s]."""
@@ -111,7 +116,16 @@ class LayerWorker:
         self._process = context.Process(
             target=_serve, args=(child, config, layer, rng_state), name=f"layered_locomotion-{layer}", daemon=True
         )
-        self._process.start()
+        saved = {name: os.environ.get(name) for name in SINGLE_THREADED}
+        os.environ.update(SINGLE_THREADED)  # the spawned interpreter starts with this environment
+        try:
+            self._process.start()
+        finally:
+            for name, value in saved.items():
+                if value is None:
+                    os.environ.pop(name, None)
+                else:
+                    os.environ[name] = value
         child.close()
         try:
             self._expect("ready", timeout_s=START_TIMEOUT_S)
