@@ -128,6 +128,7 @@ class MujocoSimulator(SimulationBackend):
             mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.mj_model.body(int(b)).name)
             for b in robot.contact_body_ids
         ]
+        self._contact_body_index = np.array(self.contact_bodies, dtype=int)
         self.foot_geoms: list[set[int]] = []
         for geoms in robot.contact_geom_ids:
             mapped = set()
@@ -157,7 +158,7 @@ class MujocoSimulator(SimulationBackend):
         self._mass = robot.mass  # a sum over the bodies: once
         self._wrench = np.zeros(6)  # mj_contactForce's output, reused
         self._zero3 = np.zeros(3)
-        self._contact_offsets = [np.asarray(offset, dtype=float) for offset in robot.contact_offsets]
+        self._contact_offsets = np.asarray(robot.contact_offsets, dtype=float)[:, :, None]  # (n, 3, 1)
         self._recorder = None
         self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
         self._warnings = dict.fromkeys(_WARNINGS, 0)  # MuJoCo's warnings so far this run
@@ -309,12 +310,11 @@ class MujocoSimulator(SimulationBackend):
         else:
             centroidal = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))
         forces, touching, other = self._ground_contacts()
-        positions, rotations = {}, {}
-        xpos, xmat = d.xpos, d.xmat  # views: fetched once
-        for name, body, offset in zip(robot.contact_names, self.contact_bodies, self._contact_offsets):
-            rotation = xmat[body].reshape(3, 3).copy()  # the view changes with the next step
-            positions[name] = xpos[body] + rotation @ offset
-            rotations[name] = rotation
+        # All contact frames at once; indexing copies (MuJoCo's arrays change with the next step).
+        rotation = d.xmat[self._contact_body_index].reshape(-1, 3, 3)
+        position = d.xpos[self._contact_body_index] + (rotation @ self._contact_offsets)[..., 0]
+        positions = dict(zip(robot.contact_names, position))
+        rotations = dict(zip(robot.contact_names, rotation))
         state = RobotState(
             tick=tick,
             time=tick * self.base_dt,
