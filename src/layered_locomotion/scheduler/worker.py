@@ -19,6 +19,7 @@ import signal
 import time as wall
 import traceback
 from collections import deque
+from itertools import zip_longest
 from multiprocessing.connection import Connection
 from typing import Any, NamedTuple
 
@@ -29,6 +30,9 @@ from layered_locomotion.exceptions import LayeredLocomotionError, SolverError, W
 
 POLL_S = 0.2
 """How often a waiting loop checks that the worker is still alive [s]."""
+
+SAME = "layered_locomotion.worker:same-as-last"
+"""Sent in place of an input that is the object sent in the previous request."""
 
 SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 """The worker's environment: it is to use one core, and thread pools of its own
@@ -59,6 +63,7 @@ def _serve(connection: Connection, config: StackConfig, layer: str, rng_state: d
         connection.send(("error", failure_report(failure)))
         return
     connection.send(("ready",))
+    inputs: tuple[Any, ...] = ()  # of the last step
     while True:
         try:
             message = connection.recv()
@@ -73,7 +78,11 @@ def _serve(connection: Connection, config: StackConfig, layer: str, rng_state: d
                 built.reset(initial_state=message[1])
                 connection.send(("done",))
             else:  # "step": (verb, inputs, tick, time)
-                output = built.step(*message[1], tick=message[2], time=message[3])
+                inputs = tuple(
+                    last if isinstance(given, str) and given == SAME else given
+                    for last, given in zip_longest(inputs, message[1])
+                )
+                output = built.step(*inputs, tick=message[2], time=message[3])
                 duration = wall.perf_counter() - began
                 connection.send(("output", output, built.fallback_count, duration))
         except SolverError as error:
@@ -111,6 +120,7 @@ class LayerWorker:
         self.layer = layer
         self.fallback_count = 0
         self._requests: deque[int] = deque()
+        self._sent: tuple[Any, ...] = ()  # the inputs of the last request
         context = multiprocessing.get_context("spawn")
         self._connection, child = context.Pipe()
         self._process = context.Process(
@@ -172,8 +182,13 @@ class LayerWorker:
         self.fallback_count = 0
 
     def submit(self, *inputs: Any, tick: int, time: float) -> None:
-        """Start ``layer.step(*inputs, tick=tick, time=time)`` in the worker."""
-        self._connection.send(("step", inputs, tick, time))
+        """Start ``layer.step(*inputs, tick=tick, time=time)`` in the worker.
+
+        An input that is the very object sent last time (a held plan between
+        planner calls) is not pickled again: the worker reuses its copy."""
+        message = tuple(SAME if sent is given else given for sent, given in zip_longest(self._sent, inputs))
+        self._sent = inputs
+        self._connection.send(("step", message, tick, time))
         self._requests.append(tick)
 
     def next_tick(self) -> int | None:
