@@ -50,9 +50,13 @@ def failure_report(failure: BaseException) -> str:
     return f"unexpected {type(failure).__name__} at {where.filename}:{where.lineno}: {failure}"
 
 
-def _serve(connection: Connection, config: StackConfig, layer: str, rng_state: dict[str, Any]) -> None:
+def _serve(
+    connection: Connection, config: StackConfig, layer: str, rng_state: dict[str, Any], core: int | None
+) -> None:
     # Ctrl-C reaches the whole process group: the parent shuts the worker down.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if core is not None:
+        os.sched_setaffinity(0, {core})
     from layered_locomotion.scheduler.loop import build_layer
 
     try:
@@ -121,10 +125,18 @@ class LayerWorker:
         self.fallback_count = 0
         self._requests: deque[int] = deque()
         self._sent: tuple[Any, ...] = ()  # the inputs of the last request
+        # Given two or more cores, the worker takes one and the loop the others
+        # while the worker lives: left free, the scheduler moves a task woken by
+        # the pipe onto its waker's core, and the two then share one core.
+        cores = sorted(os.sched_getaffinity(0))
+        self._loop_cores: set[int] | None = None
+        core = None
+        if len(cores) >= 2:
+            core, self._loop_cores = cores[-1], set(cores)
         context = multiprocessing.get_context("spawn")
         self._connection, child = context.Pipe()
         self._process = context.Process(
-            target=_serve, args=(child, config, layer, rng_state), name=f"layered_locomotion-{layer}", daemon=True
+            target=_serve, args=(child, config, layer, rng_state, core), name=f"layered_locomotion-{layer}", daemon=True
         )
         saved = {name: os.environ.get(name) for name in SINGLE_THREADED}
         os.environ.update(SINGLE_THREADED)  # the spawned interpreter starts with this environment
@@ -142,6 +154,8 @@ class LayerWorker:
         except BaseException:
             self.close()
             raise
+        if core is not None:
+            os.sched_setaffinity(0, set(cores[:-1]))  # restored by close()
 
     def __enter__(self) -> "LayerWorker":
         return self
@@ -214,7 +228,11 @@ class LayerWorker:
         return WorkerOutput(output, None, duration)
 
     def close(self) -> None:
-        """Stop the worker (politely, then by force); idempotent."""
+        """Stop the worker (politely, then by force) and give the loop back its
+        cores; idempotent."""
+        if self._loop_cores is not None:
+            os.sched_setaffinity(0, self._loop_cores)
+            self._loop_cores = None
         if self._process.is_alive():
             try:
                 self._connection.send(("stop",))
