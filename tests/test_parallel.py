@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
+import os
 import pickle
 import re
 from pathlib import Path
@@ -46,7 +47,9 @@ def test_messages_pickle_with_their_read_only_mappings():
 def test_parallel_run_is_bit_identical_to_the_serial_run_with_the_same_delay():
     serial_stack = build_stack(load_config(TROT, overrides=SHORT))
     serial = serial_stack.run()
+    cores = os.sched_getaffinity(0)
     parallel = build_stack(load_config(TROT, overrides=[*SHORT, "schedule.parallel=[mpc]"])).run()
+    assert os.sched_getaffinity(0) == cores  # the loop's cores are given back
     assert serial.success and parallel.success, (serial.error, parallel.error)
     assert parallel.call_counts == serial.call_counts == {"planner": 25, "mpc": 25, "wbc": 96, "sim": 500}
     assert parallel.fallbacks == serial.fallbacks
