@@ -121,12 +121,14 @@ class MujocoSimulator(SimulationBackend):
         ]
         self.com_force = np.asarray(scenario.com_force, dtype=float)
         self.com_force_start = scenario.com_force_start_s
+        self._com_force_on = bool(np.any(self.com_force))
 
         # Robot bodies/geoms by name: the scene's indices may differ from robot.mj_model's.
         self.contact_bodies = [
             mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.mj_model.body(int(b)).name)
             for b in robot.contact_body_ids
         ]
+        self._contact_body_index = np.array(self.contact_bodies, dtype=int)
         self.foot_geoms: list[set[int]] = []
         for geoms in robot.contact_geom_ids:
             mapped = set()
@@ -146,11 +148,17 @@ class MujocoSimulator(SimulationBackend):
             self.geom_foot[geom] = index
         # Ground: every geom welded to the world (floor and terrain).
         self.ground_geom = m.body_weldid[m.geom_bodyid] == 0
+        self.ground_geom_list: list[bool] = self.ground_geom.tolist()  # per-step lookups
+        self.geom_foot_list: list[int] = self.geom_foot.tolist()
 
         self.kp = robot.joint_kp * config.pd_gain_scale
         self.kd = robot.joint_kd * config.pd_gain_scale
         self.pin_data = robot.pin_model.createData()
         self._applied = np.zeros(m.nv)
+        self._mass = robot.mass  # a sum over the bodies: once
+        self._wrench = np.zeros(6)  # mj_contactForce's output, reused
+        self._zero3 = np.zeros(3)
+        self._contact_offsets = np.asarray(robot.contact_offsets, dtype=float)[:, :, None]  # (n, 3, 1)
         self._recorder = None
         self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
         self._warnings = dict.fromkeys(_WARNINGS, 0)  # MuJoCo's warnings so far this run
@@ -192,11 +200,11 @@ class MujocoSimulator(SimulationBackend):
     def _collect_warnings(self) -> None:
         # Moved into our counters and zeroed, so that each occurrence is seen
         # (MuJoCo passes the text to the handler only when its counter is 0).
-        for warning in _WARNINGS:
-            stat = self.data.warning[warning]
-            if stat.number:
-                self._warnings[warning] += int(stat.number)
-                stat.number = 0
+        numbers = self.data.warning.number  # a view of MjData's counters
+        if numbers.any():
+            for index in np.flatnonzero(numbers).tolist():
+                self._warnings[_WARNINGS[index]] += int(numbers[index])
+            numbers[:] = 0
 
     def warning_counts(self) -> dict[str, int]:
         return {warning.name: count for warning, count in self._warnings.items() if count}
@@ -236,11 +244,11 @@ class MujocoSimulator(SimulationBackend):
         m, d = self.model, self.data
         applied = self._applied
         applied[:] = 0.0
-        zero = np.zeros(3)
+        zero = self._zero3
         for push in self.pushes:
             if push.active(time):
                 mujoco.mj_applyFT(m, d, push.force, zero, d.xipos[push.body], push.body, applied)
-        if time >= self.com_force_start - 1e-9 and np.any(self.com_force):
+        if self._com_force_on and time >= self.com_force_start - 1e-9:
             point = d.subtree_com[self.root_body]
             mujoco.mj_applyFT(m, d, self.com_force, zero, point, self.root_body, applied)
         return applied
@@ -260,32 +268,41 @@ class MujocoSimulator(SimulationBackend):
         m, d = self.model, self.data
         n_feet = len(self.foot_geoms)
         forces = np.zeros((n_feet, 3))
-        touching = np.zeros(n_feet, dtype=bool)
+        touching = [False] * n_feet
+        other = False
         if d.ncon == 0:
-            return forces, touching, False
-        geoms = d.contact.geom
-        ground = self.ground_geom[geoms]
-        with_ground = ground[:, 0] ^ ground[:, 1]  # exactly one side is the ground
-        robot_geom = np.where(ground[:, 0], geoms[:, 1], geoms[:, 0])
-        foot = self.geom_foot[robot_geom]
-        # Listed up to the geoms' margin away; touching means penetrating.
-        touches = with_ground & (d.contact.dist <= 0.0)
-        other = bool(np.any(touches & (foot == -1)))
-        touching[foot[touches & (foot >= 0)]] = True
-        rows = np.flatnonzero(with_ground & (foot >= 0))  # forces: every active contact row
-        frames = d.contact.frame
-        wrench = np.zeros(6)
-        for row in rows:
-            mujoco.mj_contactForce(m, d, int(row), wrench)
+            return forces, np.array(touching), other
+        # A handful of contacts: plain Python on lists beats NumPy's per-call
+        # overhead here (this runs every sim step).
+        contact = d.contact  # each attribute access builds a wrapper: once
+        ground, geom_foot = self.ground_geom_list, self.geom_foot_list
+        frames, wrench = None, self._wrench
+        for row, ((geom1, geom2), dist) in enumerate(zip(contact.geom.tolist(), contact.dist.tolist())):
+            ground_first = ground[geom1]
+            if ground_first == ground[geom2]:
+                continue  # not exactly one side is the ground
+            foot = geom_foot[geom2 if ground_first else geom1]
+            # Listed up to the geoms' margin away; touching means penetrating.
+            if foot == -1:
+                other = other or dist <= 0.0
+                continue
+            if foot < 0:
+                continue
+            if dist <= 0.0:
+                touching[foot] = True
+            # Forces: every active contact row.
+            if frames is None:
+                frames = contact.frame
+            mujoco.mj_contactForce(m, d, row, wrench)
             # Contact frame rows are the axes; the force acts on geom2 along +normal.
-            sign = 1.0 if ground[row, 0] else -1.0
-            forces[foot[row]] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
-        return forces, touching, other
+            sign = 1.0 if ground_first else -1.0
+            forces[foot] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
+        return forces, np.array(touching), other
 
     def _measure(self, tick: int) -> RobotState:
         d, robot = self.data, self.robot
         qpos, qvel = d.qpos.copy(), d.qvel.copy()
-        finite = bool(np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel)))
+        finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
         if finite:
             q, v = robot.mujoco_to_pinocchio(qpos, qvel)
             momentum = pin.computeCentroidalMomentum(robot.pin_model, self.pin_data, q, v)
@@ -293,15 +310,15 @@ class MujocoSimulator(SimulationBackend):
         else:
             centroidal = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))
         forces, touching, other = self._ground_contacts()
-        positions, rotations = {}, {}
-        for name, body, offset in zip(robot.contact_names, self.contact_bodies, robot.contact_offsets):
-            rotation = d.xmat[body].reshape(3, 3).copy()
-            positions[name] = d.xpos[body] + rotation @ offset
-            rotations[name] = rotation
+        # All contact frames at once; indexing copies (MuJoCo's arrays change with the next step).
+        rotation = d.xmat[self._contact_body_index].reshape(-1, 3, 3)
+        position = d.xpos[self._contact_body_index] + (rotation @ self._contact_offsets)[..., 0]
+        positions = dict(zip(robot.contact_names, position))
+        rotations = dict(zip(robot.contact_names, rotation))
         state = RobotState(
             tick=tick,
             time=tick * self.base_dt,
-            mass=robot.mass,
+            mass=self._mass,
             centroidal=centroidal,
             contact_positions=positions,
             contact_rotations=rotations,
