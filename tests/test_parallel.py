@@ -20,7 +20,8 @@ from layered_locomotion.scheduler import build_layer, build_stack
 from layered_locomotion.scheduler.worker import LayerWorker
 
 TROT = Path(__file__).resolve().parents[1] / "configs" / "aliengo_trot_flat.yaml"
-SHORT = ["schedule.duration_s=0.5", "schedule.delay_ticks.mpc=20"]
+# The MPC at 50 Hz, consumed one period (20 ticks) late.
+SHORT = ["schedule.duration_s=0.5", "schedule.rates.mpc=50", "schedule.delay_ticks.mpc=20"]
 
 
 def test_parallel_needs_a_delay_and_names_the_field():
@@ -66,6 +67,14 @@ def test_parallel_run_is_bit_identical_to_the_serial_run_with_the_same_delay():
 
 
 def test_worker_failures_take_the_serial_paths():
+    from threadpoolctl import threadpool_limits
+
+    # The worker's BLAS is single-threaded, as a run's is (Stack.run): compare like with like.
+    with threadpool_limits(limits=1, user_api="blas"):
+        _worker_failures_take_the_serial_paths()
+
+
+def _worker_failures_take_the_serial_paths():
     config = load_config(TROT, overrides=[*SHORT, "schedule.parallel=[mpc]"])
     stack = build_stack(config)
     state = stack.sim.reset(plan=stack.planner.initial_plan())

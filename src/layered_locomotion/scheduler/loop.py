@@ -171,7 +171,18 @@ class Stack:
         recorder: Recorder | None = None,
     ) -> RunResult:
         """Run the whole schedule and return the result; never raises for a
-        solver failure or a fall (they are reported in the result)."""
+        solver failure or a fall (they are reported in the result).
+
+        BLAS runs single-threaded for the run: a multi-threaded BLAS sums in
+        an order that depends on its thread count, and the results must not
+        depend on the cores a run gets (a parallel layer's worker has one).
+        The layers' matrices are small; threads would not pay anyway."""
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1, user_api="blas"):
+            return self._run(progress=progress, stop_on_fall=stop_on_fall, recorder=recorder)
+
+    def _run(self, *, progress: ProgressCallback | None, stop_on_fall: bool, recorder: Recorder | None) -> RunResult:
         schedule = self.schedule
         recorder = recorder or Recorder(base_dt=schedule.base_dt)
         delays = schedule.delay_ticks
