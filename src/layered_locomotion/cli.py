@@ -46,6 +46,12 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 
 
 def _progress_bar(done: int, total: int) -> None:
+    """A bar redrawn in place on a terminal; into a file or pipe, one line per 10 %."""
+    if not sys.stderr.isatty():
+        step = max(1, total // 10)
+        if done == total or (done // step) != ((done - 1) // step):
+            print(f"progress: {100 * done / total:5.1f} %", file=sys.stderr, flush=True)
+        return
     width = 30
     filled = int(width * done / total)
     print(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * done / total:5.1f} %", end="", file=sys.stderr, flush=True)
