@@ -40,7 +40,7 @@ import numpy as np
 from layered_locomotion.config.checks import check_config
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.stack import StackConfig
-from layered_locomotion.exceptions import ConfigError, LayeredLocomotionError, SolverError
+from layered_locomotion.exceptions import ConfigError, SolverError
 from layered_locomotion.interfaces import (
     CentroidalMpc,
     SimulationBackend,

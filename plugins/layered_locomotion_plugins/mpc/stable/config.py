@@ -8,7 +8,6 @@ from pydantic import Field, NonNegativeFloat, PositiveFloat
 
 from layered_locomotion.centroidal.mpc_config import CentroidalMpcConfig
 from layered_locomotion.config.layer import BuildContext
-from layered_locomotion.config.robot import Vector3
 
 
 class StableMpcConfig(CentroidalMpcConfig):
