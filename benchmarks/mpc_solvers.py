@@ -39,7 +39,7 @@ from layered_locomotion.scheduler import build_stack
 from layered_locomotion.scheduler.loop import build_layer
 
 # Every SQP option the paths differ in is set, whatever the recorded config says.
-FAST = ["mpc.formulation=condensed", "mpc.sqp.qp_solver=active_set", "mpc.sqp.hessian=exact", "mpc.sqp.tolerance=1e-4"]
+FAST = ["mpc.formulation=condensed", "mpc.sqp.qp_solver=active_set", "mpc.sqp.hessian=exact", "mpc.sqp.tolerance=1e-3"]
 SOLVERS: dict[str, list[str]] = {
     "ipopt": ["mpc.solver=ipopt", "mpc.formulation=knots"],
     "ipopt_condensed": ["mpc.solver=ipopt", "mpc.formulation=condensed"],

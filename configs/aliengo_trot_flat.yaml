@@ -27,7 +27,7 @@ mpc:
   # (summary.json: mpc_constraints).
   formulation: condensed
   solver: sqp
-  sqp: {qp_solver: active_set, hessian: exact, max_iterations: 3, tolerance: 1.0e-4}
+  sqp: {qp_solver: active_set, hessian: exact, max_iterations: 3, tolerance: 1.0e-3}
   horizon_knots: 10
   knot_dt: 0.05
   friction: 0.5
