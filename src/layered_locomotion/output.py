@@ -30,24 +30,23 @@ from layered_locomotion.scheduler import RunResult
 
 def write_timeseries(out_dir: Path, log: dict[str, np.ndarray]) -> None:
     np.savez_compressed(out_dir / "timeseries.npz", **{k.replace("/", "__"): v for k, v in log.items()})
-    if not log:
-        return
-    rows = len(log["time"])
-    header, columns = [], []
-    for name, values in log.items():
-        if len(values) != rows:
-            continue
-        flat = np.asarray(values, dtype=float).reshape(rows, -1)
-        if flat.shape[1] == 1:
-            header.append(name)
-        else:
-            header.extend(f"{name}[{i}]" for i in range(flat.shape[1]))
-        columns.append(flat)
-    table = np.hstack(columns)
-    with open(out_dir / "timeseries.csv", "w", newline="") as handle:
+    if log:
+        rows = len(log["time"])
+        _write_csv(out_dir / "timeseries.csv", {k: v for k, v in log.items() if len(v) == rows})
+
+
+def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
+    """Equal-length columns as CSV, vectors flattened as ``name[i]``."""
+    rows = len(next(iter(columns.values())))
+    header, flat = [], []
+    for name, values in columns.items():
+        block = np.asarray(values, dtype=float).reshape(rows, -1)
+        header.extend([name] if block.shape[1] == 1 else [f"{name}[{i}]" for i in range(block.shape[1])])
+        flat.append(block)
+    with open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(header)
-        writer.writerows(np.round(table, 9).tolist())
+        writer.writerows(np.round(np.hstack(flat), 9).tolist())
 
 
 def plot_run(path: Path, log: dict[str, np.ndarray], *, mass: float | None = None) -> None:
@@ -124,18 +123,8 @@ def write_table(path_stem: Path, columns: dict[str, np.ndarray]) -> None:
     """``<stem>.npz`` and ``<stem>.csv`` of equal-length columns (vectors
     flattened as ``name[i]``)."""
     np.savez_compressed(path_stem.with_suffix(".npz"), **{k.replace("/", "__"): v for k, v in columns.items()})
-    if not columns:
-        return
-    rows = len(next(iter(columns.values())))
-    header, flat = [], []
-    for name, values in columns.items():
-        block = np.asarray(values, dtype=float).reshape(rows, -1)
-        header.extend([name] if block.shape[1] == 1 else [f"{name}[{i}]" for i in range(block.shape[1])])
-        flat.append(block)
-    with open(path_stem.with_suffix(".csv"), "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(header)
-        writer.writerows(np.round(np.hstack(flat), 9).tolist())
+    if columns:
+        _write_csv(path_stem.with_suffix(".csv"), columns)
 
 
 def plot_stability(path: Path, solves: dict[str, np.ndarray], *, mass: float, title: str = "") -> bool:

@@ -83,14 +83,17 @@ class DenseLinearization:
         residual, weights, other: the cost (see :class:`~layered_locomotion.centroidal.nlp.LeastSquares`).
         g: constraints.
         regularization: ρ added to the Hessian's diagonal.
-        constraint_curvature: add the constraints' curvature ``Σ λ_i ∇²g_i``
-            (from the previous iteration's multipliers) to the Gauss-Newton
-            Hessian, halved until the sum is positive definite. Without it the
-            bilinear V̇ rows make the SQP converge only linearly.
+        constraint_curvature: report the constraints' curvature ``Σ λ_i ∇²g_i``
+            (from the previous iteration's multipliers) next to the
+            Gauss-Newton Hessian (:class:`Convexifier` combines them). Without
+            it the bilinear V̇ rows make the SQP converge only linearly.
+        quadratic_forms: row -> ``(y, Q)`` for rows ``½ yᵀQy + (affine)``:
+            their curvature comes from ``y``'s Jacobian alone.
     """
 
     def __init__(self, *, name: str, x, p, residual, weights: np.ndarray, other, g, regularization: float,
-                 constraint_curvature: bool = False, quadratic_forms: Mapping[int, tuple[Any, np.ndarray]] = {}) -> None:
+                 constraint_curvature: bool = False,
+                 quadratic_forms: Mapping[int, tuple[Any, np.ndarray]] | None = None) -> None:
         self.n_x, self.n_g = x.shape[0], g.shape[0]
         self.constraint_curvature = constraint_curvature
         weights = np.asarray(weights, float)
@@ -116,28 +119,24 @@ class DenseLinearization:
             outputs.append(dense(other_hessian))
         self._per_iteration = Buffered(casadi.Function(f"{name}_nonlinear_rows", [x, p], outputs))
         self._cost_constraints = Buffered(casadi.Function(f"{name}_cost_constraints", [x, p], [cost, g]))
-        # Curvature of each nonlinear row, evaluated only where its multiplier
-        # is nonzero (active rows): nonzeros and their places.
-        # A quadratic row's Hessian is constant within a solve: evaluated once.
+        # The constraints' curvature, evaluated only for the rows whose
+        # multiplier is nonzero (the active ones). A row with a declared
+        # quadratic form ½ yᵀQy has curvature J_yᵀ Q J_y (exact for an affine
+        # y), from y's Jacobian; any other row its CasADi Hessian, evaluated
+        # once per solve when the row is quadratic (its Hessian is constant).
+        self._forms: dict[int, tuple[int, np.ndarray]] = {}  # index in g_nl -> (offset in the stacked y, Q)
         self._row_curvature: list[tuple[Buffered, np.ndarray, np.ndarray, bool] | None] = []
         self._curvature_cache: dict[int, np.ndarray] = {}
-        # Rows with a declared quadratic form ½ yᵀQy: their curvature is
-        # J_yᵀ Q J_y (exact for an affine y), from y's Jacobian alone.
-        self._forms: dict[int, tuple[int, np.ndarray]] = {}  # index in g_nl -> (offset in the stacked y, Q)
-        inners, offset = [], 0
-        for index, row in enumerate(self._g_nl.tolist()):
-            if row in quadratic_forms:
-                inner, form = quadratic_forms[row]
-                self._forms[index] = (offset, 0.5 * (np.asarray(form, float) + np.asarray(form, float).T))
-                inners.append(casadi.vec(inner))
-                offset += inner.numel()
-        self._form_jacobian = (
-            Buffered(casadi.Function(f"{name}_forms", [x, p], [casadi.densify(casadi.jacobian(casadi.vertcat(*inners), x))]))
-            if inners else None
-        )
+        self._form_jacobian: Buffered | None = None
         if constraint_curvature:
+            forms = quadratic_forms or {}
+            inners, offset = [], 0
             for index, row in enumerate(self._g_nl.tolist()):
-                if index in self._forms:
+                if row in forms:
+                    inner, form = forms[row]
+                    self._forms[index] = (offset, 0.5 * (np.asarray(form, float) + np.asarray(form, float).T))
+                    inners.append(casadi.vec(inner))
+                    offset += inner.numel()
                     self._row_curvature.append(None)
                     continue
                 row_hessian = casadi.hessian(g[row], x)[0]
@@ -145,6 +144,9 @@ class DenseLinearization:
                 rows, cols = (np.asarray(v, int) for v in row_hessian.sparsity().get_triplet())
                 function = casadi.Function(f"{name}_curvature_{row}", [x, p], [row_hessian])
                 self._row_curvature.append((Buffered(function), rows, cols, quadratic))
+            if inners:
+                jacobian = casadi.densify(casadi.jacobian(casadi.vertcat(*inners), x))
+                self._form_jacobian = Buffered(casadi.Function(f"{name}_forms", [x, p], [jacobian]))
         # Variables with no curvature at all (the slacks, whose cost is
         # linear) get a unit proximal term: an active-set QP needs a well
         # conditioned Hessian, and a slack's step is set by its bound anyway

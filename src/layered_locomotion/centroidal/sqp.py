@@ -124,13 +124,6 @@ class SqpSolver:
         self.ubg = np.asarray(ubg, float)
         if settings.hessian not in ("gauss_newton", "exact"):
             raise ConfigError(f"unknown Hessian {settings.hessian!r} (gauss_newton, exact)", path="mpc.sqp.hessian")
-        options: dict[str, Any] = {}
-        if settings.jit:
-            options = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
-        try:
-            self._cost_constraints = casadi.Function(f"{name}_fg", [x, p], [f, g], options)
-        except RuntimeError as error:
-            raise ConfigError(f"cannot compile the SQP functions: {error}", path="mpc.sqp.jit") from None
         self._dense: DenseLinearization | None = None
         self._factor: np.ndarray | None = None
         self._convexify = Convexifier()
@@ -140,7 +133,7 @@ class SqpSolver:
             self._dense = DenseLinearization(
                 name=name, x=x, p=p, residual=least_squares.residual, weights=least_squares.weights,
                 other=least_squares.other, g=g, regularization=settings.regularization,
-                constraint_curvature=settings.hessian == "exact", quadratic_forms=quadratic_forms or {},
+                constraint_curvature=settings.hessian == "exact", quadratic_forms=quadratic_forms,
             )
             layout = _identity_layout(self.n_x, self.n_g)
             self.layout = layout
@@ -149,6 +142,13 @@ class SqpSolver:
                                         options=settings.qp_options)
             self._lam_qp = np.zeros(layout.n_rows)
             return
+        options: dict[str, Any] = {}
+        if settings.jit:
+            options = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
+        try:
+            self._cost_constraints = casadi.Function(f"{name}_fg", [x, p], [f, g], options)
+        except RuntimeError as error:
+            raise ConfigError(f"cannot compile the SQP functions: {error}", path="mpc.sqp.jit") from None
         lam = casadi.SX.sym("lam_g", self.n_g)
         if settings.hessian == "exact":
             hessian = casadi.hessian(f + casadi.dot(lam, g), x)[0]
