@@ -16,6 +16,7 @@ import numpy as np
 from layered_locomotion.centroidal.mpc_config import CentroidalMpcConfig
 from layered_locomotion.centroidal.nlp import CompiledNlp, NlpBuilder, NlpResult
 from layered_locomotion.centroidal.stability import adaptive_feedback, lyapunov_rate, tracking_errors
+from layered_locomotion.centroidal.prediction_model import orientation_reference
 from layered_locomotion.centroidal.ocp import GRAVITY_NORM, CentroidalOcp, OcpContact, OcpWeights, contact_schedule
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import robot_corners
@@ -62,7 +63,10 @@ class OcpMpc(CentroidalMpc):
                 force_rate=tuple(weights.force_rate),
                 force=weights.force,
                 force_tangential=weights.force_tangential,
+                orientation=tuple(weights.orientation),
+                angular_velocity=tuple(weights.angular_velocity),
             ),
+            model=config.prediction_model(context),
         )
         self.extend(self.ocp, builder)
         sqp = config.solver in ("sqp", "sqp_rti")
@@ -71,7 +75,7 @@ class OcpMpc(CentroidalMpc):
             options=config.nlpsol_options(),
             name=self.problem_name,
             sqp=config.sqp_settings() if sqp else None,
-            state_blocks=("com", "vel", "angmom", "position") if sqp else (),
+            state_blocks=("com", "vel", *self.ocp.model.blocks, "position") if sqp else (),
             feasibility_tolerance=config.feasibility_tolerance,
         )
         self._last_result: NlpResult | None = None
@@ -138,11 +142,12 @@ class OcpMpc(CentroidalMpc):
         values: dict[str, np.ndarray] = {
             "com0": state.centroidal.com_position,
             "vel0": state.centroidal.linear_momentum / mass,
-            "angmom0": state.centroidal.angular_momentum / mass,
             "com_ref": reference.com_position.T,
-            "angmom_ref": reference.angular_momentum.T / mass,
             "disturbance": np.zeros(3),
         }
+        values.update(self.ocp.model.parameter_values(
+            state, reference, mass=mass, orientation=orientation_reference(plan.com_trajectory, times)
+        ))
         active = {
             c.name: np.array([contact_plan.is_active(c.name, t) for t in times], dtype=float)
             for c in self.contacts

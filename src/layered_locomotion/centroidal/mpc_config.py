@@ -8,6 +8,7 @@ from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, Pos
 
 from layered_locomotion.config.layer import LayerConfig, StrictModel
 from layered_locomotion.config.robot import Vector3
+from layered_locomotion.exceptions import ConfigError
 
 DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {
     "print_time": False,
@@ -20,7 +21,10 @@ DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {
 
 class MpcWeightsConfig(StrictModel):
     """Cost weights of the nominal centroidal MPC (per-unit-mass quantities);
-    defaults are the reference implementation's."""
+    defaults are the reference implementation's. ``angular_momentum`` weighs
+    the ``centroidal`` model's angular momentum, ``orientation`` (roll, pitch,
+    yaw [rad]) and ``angular_velocity`` (body axes [rad/s]) the
+    ``single_rigid_body`` model's state."""
 
     com: Vector3 = (1.0, 1.0, 2000.0)
     angular_momentum: PositiveFloat = 1e3
@@ -29,6 +33,8 @@ class MpcWeightsConfig(StrictModel):
     force_rate: Vector3 = (10.0, 10.0, 10.0)
     force: float = Field(10.0, ge=0)
     force_tangential: float = Field(0.0, ge=0)
+    orientation: Vector3 = (1e3, 1e3, 1e2)
+    angular_velocity: Vector3 = (10.0, 10.0, 10.0)
 
 
 SQP_SOLVER_NAMES = ("sqp", "sqp_rti")
@@ -112,6 +118,12 @@ class CentroidalMpcConfig(LayerConfig):
             ``docs/solvers.md``).
         max_placements: ``condensed`` only: future placements per contact the
             horizon can hold.
+        model: the prediction model's rotational part: ``centroidal``
+            (angular momentum about the CoM, the humanoid papers') or
+            ``single_rigid_body`` (base Euler angles and angular velocity of
+            one body with the robot's composite inertia at the nominal pose:
+            the paper's quadruped model; needs a simulator that measures the
+            base, i.e. MuJoCo). ``centroidal/prediction_model.py``.
         feasibility_tolerance: largest constraint violation of a successful
             solve, for every solver (m, m/s, per unit mass; the V̇ row in
             its own units).
@@ -134,6 +146,7 @@ class CentroidalMpcConfig(LayerConfig):
     warm_start: bool = True
     formulation: Literal["knots", "condensed"] = "knots"
     max_placements: PositiveInt = 2
+    model: Literal["centroidal", "single_rigid_body"] = "centroidal"
     feasibility_tolerance: PositiveFloat = 1e-6
     k1: Vector3 = (0.1, 0.1, 0.1)
     k2: Vector3 = (0.5, 0.5, 0.5)
@@ -154,6 +167,20 @@ class CentroidalMpcConfig(LayerConfig):
             raise ValueError("sqp.max_iterations applies to solver 'sqp'; 'sqp_rti' does one iteration per call")
         return self
 
+    def check(self, stack: Any, *, layer: str) -> None:
+        if self.model == "single_rigid_body":
+            if not type(stack.sim).measures_base:
+                raise ConfigError(
+                    f"model 'single_rigid_body' needs the base orientation and angular velocity, "
+                    f"which sim kind {stack.sim.kind!r} does not measure (use sim kind 'mujoco', or model 'centroidal')",
+                    path=f"{layer}.model",
+                )
+            if not callable(getattr(stack.robot, "robot_model", None)):
+                raise ConfigError(
+                    "model 'single_rigid_body' takes its inertia from a full robot model (robot.kind: model)",
+                    path=f"{layer}.model",
+                )
+
     def ocp_class(self):
         """The transcription's OCP class (imports CasADi: build time only)."""
         if self.formulation == "condensed":
@@ -167,6 +194,12 @@ class CentroidalMpcConfig(LayerConfig):
     def ocp_options(self) -> dict[str, Any]:
         """Transcription-specific keyword arguments of :meth:`ocp_class`."""
         return {"max_placements": self.max_placements} if self.formulation == "condensed" else {}
+
+    def prediction_model(self, context: Any):
+        """The rotational prediction model (imports CasADi/Pinocchio: build time only)."""
+        from layered_locomotion.centroidal import prediction_model
+
+        return prediction_model.build_prediction_model(self.model, context)
 
     def sqp_settings(self):
         """Settings of :class:`~layered_locomotion.centroidal.sqp.SqpSolver`

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi
 import numpy as np
@@ -49,6 +49,9 @@ import numpy as np
 from layered_locomotion.centroidal.dynamics import casadi_ops, centroidal_derivative
 from layered_locomotion.centroidal.friction import linearized_cone
 from layered_locomotion.messages import GRAVITY
+
+if TYPE_CHECKING:
+    from layered_locomotion.centroidal.prediction_model import PredictionModel
 
 GRAVITY_NORM = float(-GRAVITY[2])
 
@@ -71,6 +74,8 @@ class OcpWeights:
         force_tangential: corner force components along the contact plane
             (0 in the published controller; a small weight removes the
             internal forces between contacts that the cost leaves free).
+        orientation: base roll, pitch, yaw error [rad] (``single_rigid_body`` only).
+        angular_velocity: body angular velocity error [rad/s] (``single_rigid_body`` only).
     """
 
     com: tuple[float, float, float] = (1.0, 1.0, 2000.0)
@@ -80,6 +85,8 @@ class OcpWeights:
     force_rate: tuple[float, float, float] = (10.0, 10.0, 10.0)
     force: float = 10.0
     force_tangential: float = 0.0
+    orientation: tuple[float, float, float] = (1e3, 1e3, 1e2)
+    angular_velocity: tuple[float, float, float] = (10.0, 10.0, 10.0)
 
 
 @dataclass(frozen=True)
@@ -122,8 +129,12 @@ class CentroidalOcp(ABC):
     """Symbols and constraints of the centroidal problem, before compilation.
 
     Attributes exposed for extensions (all CasADi SX):
-        com, vel, angmom: (3, N+1) states (variables or expressions of the
+        com, vel: (3, N+1) CoM states (variables or expressions of the
             variables, depending on the transcription).
+        model: the rotational prediction model (``mpc.model``).
+        rotational: its state blocks, each (3, N+1) (``model.blocks``).
+        angmom: (3, N+1) angular momentum about the CoM per unit mass (the
+            centroidal model's state, the rigid body's ``R I ω / m``).
         positions[c]: (3, N+1) contact locations.
         forces[c]: list over corners of (3, N) forces (variables).
         active[c]: (1, N+1) contact status parameter (0/1).
@@ -143,6 +154,7 @@ class CentroidalOcp(ABC):
         box_lower: np.ndarray,
         box_upper: np.ndarray,
         weights: OcpWeights,
+        model: "PredictionModel | None" = None,
     ) -> None:
         if horizon < 1:
             raise ValueError("horizon must be at least one knot")
@@ -151,6 +163,11 @@ class CentroidalOcp(ABC):
         self.horizon = horizon
         self.knot_dt = knot_dt
         self.weights = weights
+        if model is None:
+            from layered_locomotion.centroidal.prediction_model import CentroidalMomentumModel
+
+            model = CentroidalMomentumModel()
+        self.model = model
         n = horizon
         b = builder
 
@@ -160,9 +177,8 @@ class CentroidalOcp(ABC):
         }
         self.com0 = b.parameter("com0", 3)
         self.vel0 = b.parameter("vel0", 3)
-        self.angmom0 = b.parameter("angmom0", 3)
         self.com_ref = b.parameter("com_ref", 3, n + 1)
-        self.angmom_ref = b.parameter("angmom_ref", 3, n + 1)
+        model.declare_parameters(b, n)
         # Constant force per unit mass on the CoM assumed by the prediction
         # (zero for the nominal controller).
         self.disturbance = b.parameter("disturbance", 3)
@@ -180,8 +196,10 @@ class CentroidalOcp(ABC):
             self.weight_share[name] = b.parameter(f"weight_share/{name}", 1, n)
 
         self.positions: dict[str, casadi.SX] = {}
-        self.com, self.vel, self.angmom = self._transcribe()
-        for name, value in (("com", self.com), ("vel", self.vel), ("angmom", self.angmom)):
+        self.com, self.vel, self.rotational = self._transcribe()
+        self.angmom = model.angular_momentum(self.rotational)
+        for name, value in (("com", self.com), ("vel", self.vel), ("angmom", self.angmom),
+                            *zip(model.blocks, self.rotational)):
             b.output(name, value)
         for contact in contacts:
             b.output(f"position/{contact.name}", self.positions[contact.name])
@@ -192,9 +210,10 @@ class CentroidalOcp(ABC):
     # ------------------------------------------------------------------ transcription
 
     @abstractmethod
-    def _transcribe(self) -> tuple[casadi.SX, casadi.SX, casadi.SX]:
+    def _transcribe(self) -> tuple[casadi.SX, casadi.SX, list[casadi.SX]]:
         """Create the state and contact-location symbols (filling
-        ``self.positions``) and their dynamics; return ``com, vel, angmom``."""
+        ``self.positions``) and their dynamics; return ``com, vel`` and the
+        rotational blocks (``self.model.blocks``)."""
 
     @abstractmethod
     def _contact_box(self, lower: np.ndarray, upper: np.ndarray) -> None:
@@ -269,7 +288,7 @@ class CentroidalOcp(ABC):
         b = self.builder
         for axis in range(3):
             b.add_least_squares(self.com[axis, :] - self.com_ref[axis, :], weights.com[axis])
-        b.add_least_squares(self.angmom - self.angmom_ref, weights.angular_momentum)
+        self.model.add_cost(b, self.rotational, weights)
         self._contact_cost(weights.contact_position)
         for contact in self.contacts:
             name = contact.name

@@ -67,13 +67,15 @@ class CondensedOcp(CentroidalOcp):
             self.positions[name] = (
                 casadi.mtimes(self.position0[name], stay) + casadi.mtimes(self.footholds[name], in_slot)
             )
-        com, vel, angmom = [self.com0], [self.vel0], [self.angmom0]
+        com, vel, rotational = [self.com0], [self.vel0], [list(self.model.initial)]
         for k in range(n):
             rate = self.momentum_rate(k, com[k], vel[k], {c: p[:, k] for c, p in self.positions.items()})
             com.append(com[k] + dt * rate.com_velocity)
             vel.append(vel[k] + dt * rate.linear_momentum_rate)
-            angmom.append(angmom[k] + dt * rate.angular_momentum_rate)
-        return casadi.horzcat(*com), casadi.horzcat(*vel), casadi.horzcat(*angmom)
+            derivatives = self.model.rate(rotational[k], rate.angular_momentum_rate)
+            rotational.append([value + dt * derivative for value, derivative in zip(rotational[k], derivatives)])
+        blocks = [casadi.horzcat(*[knot[i] for knot in rotational]) for i in range(len(self.model.blocks))]
+        return casadi.horzcat(*com), casadi.horzcat(*vel), blocks
 
     def _contact_box(self, lower: np.ndarray, upper: np.ndarray) -> None:
         for contact in self.contacts:

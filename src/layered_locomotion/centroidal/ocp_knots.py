@@ -23,7 +23,7 @@ class KnotOcp(CentroidalOcp):
         b, n, dt = self.builder, self.horizon, self.knot_dt
         com = b.variable("com", 3, n + 1)
         vel = b.variable("vel", 3, n + 1)
-        angmom = b.variable("angmom", 3, n + 1)
+        rotational = [b.variable(block, 3, n + 1) for block in self.model.blocks]
         self.velocities: dict[str, casadi.SX] = {}
         self.landed: dict[str, casadi.SX] = {}  # 1 where on the ground in a future placement
         for contact in self.contacts:
@@ -33,14 +33,17 @@ class KnotOcp(CentroidalOcp):
             self.landed[name] = b.parameter(f"landed/{name}", 1, n + 1)
         b.equal(com[:, 0], self.com0, family="dynamics")
         b.equal(vel[:, 0], self.vel0, family="dynamics")
-        b.equal(angmom[:, 0], self.angmom0, family="dynamics")
+        for state, initial in zip(rotational, self.model.initial):
+            b.equal(state[:, 0], initial, family="dynamics")
         for contact in self.contacts:
             b.equal(self.positions[contact.name][:, 0], self.position0[contact.name], family="dynamics")
         for k in range(n):
             rate = self.momentum_rate(k, com[:, k], vel[:, k], {c: p[:, k] for c, p in self.positions.items()})
             b.equal(com[:, k + 1], com[:, k] + dt * rate.com_velocity, family="dynamics")
             b.equal(vel[:, k + 1], vel[:, k] + dt * rate.linear_momentum_rate, family="dynamics")
-            b.equal(angmom[:, k + 1], angmom[:, k] + dt * rate.angular_momentum_rate, family="dynamics")
+            now = [state[:, k] for state in rotational]
+            for state, value, derivative in zip(rotational, now, self.model.rate(now, rate.angular_momentum_rate)):
+                b.equal(state[:, k + 1], value + dt * derivative, family="dynamics")
             for contact in self.contacts:
                 name = contact.name
                 b.equal(
@@ -48,7 +51,7 @@ class KnotOcp(CentroidalOcp):
                     self.positions[name][:, k] + dt * (1 - self.active[name][0, k]) * self.velocities[name][:, k],
                     family="dynamics",
                 )
-        return com, vel, angmom
+        return com, vel, rotational
 
     def _contact_box(self, lower: np.ndarray, upper: np.ndarray) -> None:
         # Only on future placements: a swinging foot may be far from its next
@@ -75,7 +78,7 @@ class KnotOcp(CentroidalOcp):
         guess = {
             "com": parameters["com_ref"],
             "vel": np.zeros((3, self.horizon + 1)),
-            "angmom": np.zeros((3, self.horizon + 1)),
+            **self.model.guess(parameters),
         }
         for contact in self.contacts:
             guess[f"position/{contact.name}"] = parameters[f"nominal/{contact.name}"]

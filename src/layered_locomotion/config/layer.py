@@ -39,6 +39,10 @@ class LayerConfig(StrictModel):
     scenario sets an entry its simulator does not apply is refused at validation,
     never ignored silently."""
 
+    measures_base: ClassVar[bool] = False
+    """Simulators: the measured state carries the floating base's pose and
+    velocity (``RobotState.qpos``/``qvel``)."""
+
     @abstractmethod
     def build(self, context: "BuildContext") -> Any:
         """Construct the layer implementation."""

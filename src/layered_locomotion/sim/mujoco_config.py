@@ -44,6 +44,7 @@ class MujocoSimConfig(LayerConfig):
 
     kind: Literal["mujoco"] = "mujoco"
     applies_scenario: ClassVar[frozenset[str]] = frozenset({"com_force", "pushes", "payload", "terrain", "ground"})
+    measures_base: ClassVar[bool] = True
     joint_pd: bool = True
     pd_gain_scale: NonNegativeFloat = 1.0
     initial_base_position: Vector3 | None = None

@@ -100,20 +100,23 @@ class StableMpc(OcpMpc):
             )
             if config.feedback_weight > 0:
                 builder.add_least_squares(nu, config.feedback_weight)
-            following = casadi.sumsqr(ocp.angmom[:, k + 1])
+            # η: the model's internal state (angular momentum, or the rigid
+            # body's roll, pitch and Euler rates).
+            eta = ocp.model.internal_state(ocp.rotational, k + 1)
+            size = eta.value.shape[0]
+            following = casadi.sumsqr(eta.value)
             if config.angular_momentum_constraint == "contraction":
-                momentum = following - casadi.sumsqr(ocp.angmom[:, k])
-                form = QuadraticForm(
-                    casadi.vertcat(ocp.angmom[:, k + 1], ocp.angmom[:, k]), np.diag([2.0] * 3 + [-2.0] * 3)
-                )
+                previous = ocp.model.internal_state(ocp.rotational, k).value
+                momentum = following - casadi.sumsqr(previous)
+                form = QuadraticForm(casadi.vertcat(eta.value, previous), np.diag([2.0] * size + [-2.0] * size))
             elif config.angular_momentum_constraint == "norm_bound":
-                momentum = following - config.angular_momentum_bound**2
-                form = QuadraticForm(ocp.angmom[:, k + 1], 2.0 * np.eye(3))
+                momentum = following - getattr(config, eta.bound_option) ** 2
+                form = QuadraticForm(eta.value, 2.0 * np.eye(size))
             else:
                 continue
             if slack_momentum is not None:
                 momentum = momentum - slack_momentum[0, index]
-            builder.constrain(momentum, upper=0.0, family="angular_momentum", quadratic_form=form)
+            builder.constrain(momentum, upper=0.0, family=eta.family, quadratic_form=form)
 
     # ------------------------------------------------------------------ per call
 
