@@ -29,7 +29,8 @@ class StableMpcConfig(CentroidalMpcConfig):
         angular_momentum_bound: ᾱ, bound on ‖η‖ = ‖h_ang‖ / m [m^2/s] with
             ``model: centroidal``.
         base_motion_bound: ᾱ with ``model: single_rigid_body``, where η is
-            (roll, pitch, Euler rates) [rad, rad/s].
+            (roll, pitch, Euler rates) [rad, rad/s]; the default is the
+            authors' quadruped code's ‖η‖² <= 30.
         soft_constraints: stability constraints with non-negative slacks
             penalised linearly by ``slack_weight`` (else hard).
         slack_weight: weight of the slacks.
@@ -47,7 +48,7 @@ class StableMpcConfig(CentroidalMpcConfig):
     stability_knots: Literal["first", "horizon"] = "horizon"
     angular_momentum_constraint: Literal["contraction", "norm_bound", "none"] = "norm_bound"
     angular_momentum_bound: PositiveFloat = 0.3
-    base_motion_bound: PositiveFloat = 0.5
+    base_motion_bound: PositiveFloat = 30.0**0.5
     soft_constraints: bool = True
     slack_weight: PositiveFloat = 1e3
     adaptation_gain: NonNegativeFloat = 1.0
