@@ -5,11 +5,11 @@
 #
 #   layered-locomotion run configs/aliengo_trot.yaml --out runs/trot [--video runs/trot/trot.mp4]
 #
-# The stable MPC runs with the paper's quadruped gains (k1, k2) and a fast
-# payload estimate; those options exist only for `kind: stable`. To compare
-# with the nominal MPC on the same stack use the variant-neutral
-# configs/aliengo_table1.yaml (same settings without the stable-only options):
-#   layered-locomotion run configs/aliengo_table1.yaml --set mpc.kind=nominal
+# The stable MPC runs as the paper states it: eq. 17 as hard constraints at
+# every knot, the disturbance estimate θ̂ only in the feedback u_n (not in the
+# prediction), with the authors' quadruped gains (k1, k2) and a fast
+# adaptation. `--set mpc.kind=nominal` runs the nominal MPC on the same stack
+# (the stable-only options are dropped with a warning).
 name: aliengo_trot
 robot: {kind: model, name: aliengo}
 schedule:
@@ -29,15 +29,15 @@ planner:
   path_gain: 1.0     # the CoM reference returns sideways to the commanded path at 1/s
 mpc:
   kind: stable
-  k1: [1.0, 1.0, 10.0]        # the paper's quadruped gains (DESIGN §3)
+  k1: [1.0, 1.0, 10.0]        # the authors' quadruped gains (DESIGN §3)
   k2: [1.0, 4.0, 10.0]
-  adaptation_gain: 10.0       # θ̂ reaches the payload's weight within a few seconds
-  predict_with_estimate: true # the prediction includes θ̂
+  adaptation_gain: 10.0       # θ̂̇ = γ z2: removes the payload's sag within a few seconds
+  soft_constraints: false     # eq. 17 as the paper writes it (no slacks)
   # The real-time path (docs/solvers.md): the condensed problem, at most three
   # SQP iterations per call from the previous solution, dense active-set QPs
   # with the constraints' curvature. A call that stops at the budget is
-  # reported as `iteration_budget`; eq. 17 holds at the first knot either way
-  # (summary.json: mpc_constraints).
+  # reported as `iteration_budget` (summary.json: mpc_constraints counts the
+  # calls whose applied solution meets eq. 17 at the first knot).
   formulation: condensed
   solver: sqp
   sqp: {qp_solver: active_set, hessian: exact, max_iterations: 3, tolerance: 1.0e-3}

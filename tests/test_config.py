@@ -143,7 +143,7 @@ def test_cli_validate_exit_codes(tmp_path):
 def test_swapping_a_layers_kind_drops_the_files_options_of_the_old_kind():
     from layered_locomotion.config.stack import KindSwapWarning
 
-    with pytest.warns(KindSwapWarning, match="adaptation_gain, mpc.predict_with_estimate"):
+    with pytest.warns(KindSwapWarning, match="adaptation_gain, mpc.soft_constraints"):
         config = load_config(REPO / "configs/aliengo_trot.yaml", overrides=["mpc.kind=nominal"])
     assert config.mpc.kind == "nominal" and config.mpc.k1 == (1.0, 1.0, 10.0)  # shared options stay
     # An option given on the command line is never dropped: it is an error for the new kind.

@@ -35,14 +35,15 @@ BASE_CONFIG_CANDIDATES = ("configs/aliengo_table1.yaml", "configs/aliengo_trot_f
 
 DEFAULT_VARIANT_OVERRIDES: dict[str, tuple[str, ...]] = {
     # The authors' quadruped gains K1 = diag(1, 1, 10), K2 = diag(1, 4, 10)
-    # and adaptation gain (DESIGN §3): the stable MPC's own options, which the
-    # shared base config cannot hold. The prediction keeps θ̂ out, as the
-    # paper's Remark says (`predict_with_estimate=true` is an ablation row,
-    # docs/experiments.md).
+    # and adaptation gain (DESIGN §3), and eq. 17 as hard constraints as the
+    # paper writes it: the stable MPC's own options, which the shared base
+    # config cannot hold. The prediction keeps θ̂ out, as the paper's Remark
+    # says (`predict_with_estimate=true` is an ablation row, docs/experiments.md).
     "stable": (
         "mpc.k1=[1.0,1.0,10.0]",
         "mpc.k2=[1.0,4.0,10.0]",
         "mpc.adaptation_gain=10.0",
+        "mpc.soft_constraints=false",
     ),
 }
 """Per-variant overrides used for a variant when none are given for it."""
