@@ -255,3 +255,22 @@ def test_nominal_logs_eq17_with_zero_estimate():
     assert np.all(solves["theta_hat"] == 0.0)
     assert np.all(np.isfinite(solves["lyapunov_rate"]))
     assert "slack_lyapunov_max" not in solves  # the nominal has no stability rows
+
+
+def test_restoration_step_repairs_an_unconverged_call_without_calling_it_converged(problem):
+    """One full SQP step from a cold start leaves the bilinear V̇ rows of the
+    later knots violated; the restoration QP moves the point onto the
+    constraints' linearisation (rows linear in the forces hold exactly) and
+    the call still reports the iteration budget."""
+    options = dict(formulation="condensed", solver="sqp", stability_knots="horizon", soft_constraints=True)
+    sqp = {"qp_solver": "active_set", "hessian": "exact", "max_iterations": 1, "line_search": False}
+    plain, _ = solve_once(build_reduced_mpc("stable", horizon_knots=12, **options,
+                                            sqp={**sqp, "restore_feasibility": False}), problem)
+    restored, _ = solve_once(build_reduced_mpc("stable", horizon_knots=12, **options,
+                                               sqp={**sqp, "restore_feasibility": True}), problem)
+    assert plain.stats.violations["lyapunov_decrease"] > 1.0
+    assert restored.stats.violations["lyapunov_decrease"] < 1e-2 * plain.stats.violations["lyapunov_decrease"]
+    assert restored.stats.status == "iteration_budget" and not restored.stats.success
+    for family in ("friction_cone", "contact_box", "slack_bounds"):
+        assert restored.stats.violations[family] <= 1e-9
+    assert restored.diagnostics["lyapunov_rate"] <= TOLERANCE

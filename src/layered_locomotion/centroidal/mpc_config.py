@@ -78,6 +78,13 @@ class SqpOptionsConfig(StrictModel):
             bilinear: full Gauss-Newton steps leave them violated by orders of
             magnitude and the iteration does not converge (docs/solvers.md).
         line_search_backtracks: at most this many halvings per step.
+        restore_feasibility: dense path: when ``max_iterations`` is reached
+            with constraints violated beyond ``mpc.feasibility_tolerance``, one
+            more QP without the cost's gradient moves the point by the
+            smallest step (in the last Hessian's norm) that satisfies the
+            constraints' linearisation: rows linear in the variables (friction
+            cones, contact box, eq. 17 at the first knot) then hold exactly.
+            The call still reports ``iteration_budget``.
     """
 
     max_iterations: PositiveInt = 20
@@ -90,6 +97,7 @@ class SqpOptionsConfig(StrictModel):
     jit: bool = False
     line_search: bool = True
     line_search_backtracks: NonNegativeInt = 6
+    restore_feasibility: bool = True
 
 
 class CentroidalMpcConfig(LayerConfig):

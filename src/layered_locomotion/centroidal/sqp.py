@@ -73,6 +73,7 @@ class SqpSettings:
     jit: bool = False
     line_search: bool = True
     line_search_backtracks: int = 6
+    restore_feasibility: bool = True
 
 
 @dataclass
@@ -249,6 +250,11 @@ class SqpSolver:
                     status = "converged"
                     break
         cost, violation = accepted if accepted is not None else self._violation(x, p)
+        if (status != "converged" and settings.restore_feasibility and self._dense is not None
+                and violation > self.feasibility_tolerance):
+            restored = self._restore(x, p, h=h, a=a, extra=extra)
+            if restored is not None:
+                x, (cost, violation) = restored
         if status != "converged" and settings.max_iterations > 1 and settings.require_convergence:
             raise SolverError(
                 f"not converged in {settings.max_iterations} iterations", problem=self.name, status="max_iterations"
@@ -269,6 +275,27 @@ class SqpSolver:
             return h, gradient, data.g, data.a, data.cost, data.g
         h, grad, g_value, a, cost_value, g_nlp = self._qp_data(x, p, lam)
         return h, np.asarray(grad).ravel(), np.asarray(g_value).ravel(), a, float(cost_value), np.asarray(g_nlp).ravel()
+
+    def _restore(self, x: np.ndarray, p: np.ndarray, *, h, a, extra):
+        """``x + d`` with ``d`` the smallest step in the norm of ``h`` that
+        satisfies the constraints linearised with the last Jacobian ``a``
+        around their values at ``x``; ``None`` if the QP fails or the point
+        is no less violated. Returns the point and its (cost, violation)."""
+        _, g_value = self._fg(x, p)
+        _, before = self._excess(g_value)
+        values = self.layout.bounds_values(g_value)
+        solution = self._qp.solve(
+            h=h, g=np.zeros(h.shape[0]), a=a, lba=self._qp_lower - values, uba=self._qp_upper - values,
+            lam_a0=self._lam_qp, **extra,
+        )
+        if not solution.success or not np.all(np.isfinite(solution.x)):
+            return None
+        trial = x + solution.x[self.layout.x_position]
+        f, g = self._fg(trial, p)
+        _, largest = self._excess(g)
+        if not (np.isfinite(f) and largest < before):
+            return None
+        return trial, (f, largest)
 
     def _second_order_correction(
         self, x: np.ndarray, p: np.ndarray, step: np.ndarray, g_trial: np.ndarray, *, h, gradient, a, g_value, extra
