@@ -11,6 +11,14 @@ The measured centroidal state comes from the *controller's* Pinocchio model
 evaluated at the simulated joint state, as a robot's state estimator would:
 an unmodelled payload moves the robot but is not in the reported mass or CoM.
 
+The measured ground forces are the contact forces MuJoCo's constraint solver
+applied during the step just taken (read after ``mj_step2``, on the contacts
+that step used); which feet touch is read from the new state's contacts
+(after ``mj_step1``). After ``mj_step1`` the contact list is the new state's
+but ``efc_force`` is not: reading it there indexes the previous solve's
+forces by the new contacts' rows, which on a touchdown or lift-off gives
+arbitrary values (docs/mujoco.md, "Measured contact forces").
+
 A geom touches the ground only when it penetrates it (contact distance ≤ 0):
 MuJoCo lists contacts up to the geoms' ``margin`` away. A robot geom other
 than the contacts' and the description's ``ground_contact_bodies`` touching
@@ -157,6 +165,7 @@ class MujocoSimulator(SimulationBackend):
         self._applied = np.zeros(m.nv)
         self._mass = robot.mass  # a sum over the bodies: once
         self._wrench = np.zeros(6)  # mj_contactForce's output, reused
+        self._last_forces = np.zeros((len(self.foot_geoms), 3))  # of the last step [N]
         self._zero3 = np.zeros(3)
         self._contact_offsets = np.asarray(robot.contact_offsets, dtype=float)[:, :, None]  # (n, 3, 1)
         self._recorder = None
@@ -191,11 +200,12 @@ class MujocoSimulator(SimulationBackend):
         d.ctrl[:] = self.joint_torques(command)
         d.qfrc_applied[:] = self._external_forces(time)
         mujoco.mj_step2(m, d)
+        forces = self._ground_forces()  # the forces of this step's solve, before mj_step1 replaces its contacts
         mujoco.mj_step1(m, d)
         if self._recorder is not None:
             self._recorder.maybe_capture(d, time=time + m.opt.timestep)
         self._collect_warnings()
-        return self._measure(tick + self.period_ticks)
+        return self._measure(tick + self.period_ticks, forces=forces)
 
     def _collect_warnings(self) -> None:
         # Moved into our counters and zeroed, so that each occurrence is seen
@@ -256,51 +266,73 @@ class MujocoSimulator(SimulationBackend):
     # ------------------------------------------------------------------ measurement
 
     def contact_forces(self) -> dict[str, np.ndarray]:
-        """Contact name -> total force the ground exerts on that foot [N], world
-        frame, at the current state."""
-        forces, _, _ = self._ground_contacts()
-        return dict(zip(self.robot.contact_names, forces))
+        """Contact name -> total force the ground exerted on that foot during
+        the last step (at reset: the passive forces of the initial state) [N],
+        world frame."""
+        return dict(zip(self.robot.contact_names, self._last_forces))
 
-    def _ground_contacts(self) -> tuple[np.ndarray, np.ndarray, bool]:
-        """One pass over MuJoCo's contacts with the ground: the force on each
-        foot (n_feet, 3) [N], which feet touch, and whether any other robot
-        geom does (a fall)."""
+    def _ground_forces(self) -> np.ndarray:
+        """The force the ground exerts on each foot (n_feet, 3) [N], world frame,
+        summed over the foot's contacts, from the last constraint solve.
+
+        Valid only while ``d.contact`` is the list that solve used (after
+        ``mj_forward`` or ``mj_step2``, not after ``mj_step1``)."""
         m, d = self.model, self.data
-        n_feet = len(self.foot_geoms)
-        forces = np.zeros((n_feet, 3))
-        touching = [False] * n_feet
-        other = False
+        forces = np.zeros((len(self.foot_geoms), 3))
         if d.ncon == 0:
-            return forces, np.array(touching), other
-        # A handful of contacts: plain Python on lists beats NumPy's per-call
-        # overhead here (this runs every sim step).
+            return forces
         contact = d.contact  # each attribute access builds a wrapper: once
         ground, geom_foot = self.ground_geom_list, self.geom_foot_list
         frames, wrench = None, self._wrench
-        for row, ((geom1, geom2), dist) in enumerate(zip(contact.geom.tolist(), contact.dist.tolist())):
+        for row, (geom1, geom2) in enumerate(contact.geom.tolist()):
             ground_first = ground[geom1]
             if ground_first == ground[geom2]:
                 continue  # not exactly one side is the ground
             foot = geom_foot[geom2 if ground_first else geom1]
-            # Listed up to the geoms' margin away; touching means penetrating.
-            if foot == -1:
-                other = other or dist <= 0.0
-                continue
             if foot < 0:
                 continue
-            if dist <= 0.0:
-                touching[foot] = True
-            # Forces: every active contact row.
             if frames is None:
                 frames = contact.frame
+            # Every listed contact row, the ones within the margin too: they may carry force.
             mujoco.mj_contactForce(m, d, row, wrench)
-            # Contact frame rows are the axes; the force acts on geom2 along +normal.
+            # Frame rows are the axes (normal first, from geom1 to geom2); the force
+            # in that frame is the one geom1 exerts on geom2.
             sign = 1.0 if ground_first else -1.0
             forces[foot] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
-        return forces, np.array(touching), other
+        return forces
 
-    def _measure(self, tick: int) -> RobotState:
+    def _ground_touches(self) -> tuple[np.ndarray, bool]:
+        """One pass over the current contacts with the ground: which feet
+        penetrate it, and whether any other robot geom does (a fall)."""
+        d = self.data
+        touching = [False] * len(self.foot_geoms)
+        other = False
+        if d.ncon == 0:
+            return np.array(touching), other
+        # A handful of contacts: plain Python on lists beats NumPy's per-call
+        # overhead here (this runs every sim step).
+        contact = d.contact
+        ground, geom_foot = self.ground_geom_list, self.geom_foot_list
+        for (geom1, geom2), dist in zip(contact.geom.tolist(), contact.dist.tolist()):
+            ground_first = ground[geom1]
+            if ground_first == ground[geom2]:
+                continue
+            foot = geom_foot[geom2 if ground_first else geom1]
+            # Listed up to the geoms' margin away; touching means penetrating.
+            if dist > 0.0 or foot == -2:
+                continue
+            if foot == -1:
+                other = True
+            else:
+                touching[foot] = True
+        return np.array(touching), other
+
+    def _measure(self, tick: int, *, forces: np.ndarray | None = None) -> RobotState:
+        """The state at ``tick``, with ``forces`` (n_feet, 3) [N] as the measured
+        ground forces; None: from the current solve (valid after ``mj_forward``)."""
         d, robot = self.data, self.robot
+        if forces is None:
+            forces = self._ground_forces()
         qpos, qvel = d.qpos.copy(), d.qvel.copy()
         finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
         if finite:
@@ -309,7 +341,8 @@ class MujocoSimulator(SimulationBackend):
             centroidal = CentroidalState(self.pin_data.com[0], momentum.linear, momentum.angular)
         else:
             centroidal = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))
-        forces, touching, other = self._ground_contacts()
+        self._last_forces = forces
+        touching, other = self._ground_touches()
         # All contact frames at once; indexing copies (MuJoCo's arrays change with the next step).
         rotation = d.xmat[self._contact_body_index].reshape(-1, 3, 3)
         position = d.xpos[self._contact_body_index] + (rotation @ self._contact_offsets)[..., 0]
