@@ -110,8 +110,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     summary["config"] = args.config
     if out_dir is not None:
         try:
+            from layered_locomotion.robots.limbs import robot_joint_groups
+
             write_run(out_dir, result, summary, plots=not args.no_plots, mass=config.robot.mass,
-                      title=f"{config.name}: {config.mpc.kind} MPC")
+                      title=f"{Path(args.config).name} — {config.mpc.kind}",
+                      joint_groups=robot_joint_groups(config.robot))
         except OSError as error:
             print(json.dumps(summary, indent=2))
             raise LayeredLocomotionError(f"--out {args.out!r}: writing the results failed ({error})") from None

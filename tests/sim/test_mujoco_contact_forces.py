@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
-from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
 
 from layered_locomotion.messages import GRAVITY, WbcCommand
+from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
+from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
 
 pytestmark = pytest.mark.usefixtures("repo_cwd")
 
