@@ -3,16 +3,43 @@
 Rendering needs an OpenGL platform chosen before MuJoCo is imported
 (``MUJOCO_GL=egl`` or ``MUJOCO_GL=osmesa`` on a machine without a display)
 and OpenCV (``cv2``) to write the MP4. When either is missing the video is
-skipped with one warning; the run itself never fails because of it.
+skipped with one warning; the run itself never fails because of it. Without
+``MUJOCO_GL`` and without a display MuJoCo would try GLFW, which cannot work
+there and prints its own errors: the video is skipped before that.
+
+The scene has no sky (MuJoCo draws black above the horizon), so the camera
+looks down by more than half its vertical field of view: the top edge of the
+frame stays below the horizon and the floor fills the frame.
 """
 
 from __future__ import annotations
 
+import os
+import sys
 import warnings
 from pathlib import Path
 
 import mujoco
 import numpy as np
+
+HORIZON_MARGIN_DEG = 3.0  # how far below the horizon the frame's top edge looks [deg]
+
+
+def gl_platform_problem(environ: dict[str, str] | None = None) -> str | None:
+    """Why offscreen rendering cannot start here (None if it may): no
+    ``MUJOCO_GL`` and no display for GLFW, MuJoCo's default platform on Linux."""
+    environ = os.environ if environ is None else environ
+    if environ.get("MUJOCO_GL") or not sys.platform.startswith("linux"):
+        return None
+    if environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"):
+        return None
+    return "MUJOCO_GL is not set and there is no display for GLFW"
+
+
+def camera_elevation(model: mujoco.MjModel) -> float:
+    """Elevation of the tracking camera [deg] (negative: looking down) that keeps
+    the horizon above the frame for the model's vertical field of view."""
+    return -(0.5 * float(model.vis.global_.fovy) + HORIZON_MARGIN_DEG)
 
 
 class VideoRecorder:
@@ -25,16 +52,19 @@ class VideoRecorder:
         self.next_time = 0.0
         self.renderer = None
         self.writer = None
-        try:
-            import cv2
+        reason = gl_platform_problem()
+        if reason is None:
+            try:
+                import cv2
 
-            self.renderer = mujoco.Renderer(model, height, width)
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height))
-            self._cv2 = cv2
-        except Exception as error:  # no GL platform, no cv2: skip, say why
+                self.renderer = mujoco.Renderer(model, height, width)
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self.writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height))
+            except Exception as error:  # no GL platform, no cv2: skip, say why
+                reason = f"{type(error).__name__}: {error}"
+        if reason is not None:
             warnings.warn(
-                f"video skipped ({type(error).__name__}: {error}); offscreen rendering needs "
+                f"video skipped ({reason}); offscreen rendering needs "
                 "MUJOCO_GL=egl or MUJOCO_GL=osmesa set before Python starts, and opencv-python",
                 RuntimeWarning,
                 stacklevel=2,
@@ -44,7 +74,7 @@ class VideoRecorder:
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         self.camera.trackbodyid = 1
         self.camera.distance = 2.5
-        self.camera.elevation = -15.0
+        self.camera.elevation = camera_elevation(model)
         self.camera.azimuth = 135.0
 
     @property
