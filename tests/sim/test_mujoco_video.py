@@ -31,7 +31,10 @@ def test_camera_keeps_the_horizon_above_the_frame():
 
 
 def test_video_without_a_platform_is_skipped_with_one_warning_and_no_glfw_errors(tmp_path, monkeypatch, capfd):
-    from layered_locomotion.testing.stacks import build_layer_from_dict, standing_stack_dict
+    from layered_locomotion.testing.stacks import (
+        build_layer_from_dict,
+        standing_stack_dict,
+    )
 
     monkeypatch.delenv("MUJOCO_GL", raising=False)
     monkeypatch.delenv("DISPLAY", raising=False)
@@ -78,7 +81,7 @@ def test_rendered_frame_has_no_black_band(tmp_path):
     environment = {**os.environ, "MUJOCO_GL": "egl"}
     done = subprocess.run(
         [sys.executable, "-c", _RENDER, str(tmp_path / "v.mp4")],
-        capture_output=True, text=True, env=environment, timeout=120,
+        capture_output=True, text=True, env=environment, timeout=120, check=False,
     )
     assert done.returncode == 0, done.stderr
     if done.stdout.startswith("SKIP"):

@@ -21,7 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from layered_locomotion.experiments.common import format_table, run_config_dict, run_parallel, write_table
+from layered_locomotion.experiments.common import (
+    CaseProgress,
+    format_table,
+    run_config_dict,
+    run_parallel,
+    write_table,
+)
 from layered_locomotion.messages import GRAVITY
 
 MASS = 56.7
@@ -70,7 +76,10 @@ class AdaptationJob:
 
 def run_variant(job: AdaptationJob) -> dict[str, Any]:
     variant, force, duration, overrides = job.variant, list(job.force), job.duration_s, job.overrides
-    result = run_config_dict(base_config(variant, force=force, duration_s=duration), overrides=overrides)
+    result = run_config_dict(
+        base_config(variant, force=force, duration_s=duration), overrides=overrides,
+        progress=CaseProgress("adaptation", job),
+    )
     log = result.log
     error = np.linalg.norm(log["com"] - log["com_reference"], axis=1)
     error[~np.isfinite(error)] = 0.0  # the first row precedes the first plan
@@ -116,6 +125,8 @@ def plot(path: Path, outputs: list[dict[str, Any]], force: np.ndarray) -> None:
     axes[1].set_xlabel("time [s]")
     axes[0].legend()
     axes[1].legend(fontsize=8)
+    variants = ", ".join(output["row"]["variant"] for output in outputs)
+    figure.suptitle(f"Adaptation: constant force {force[0]:.1f} N on the CoM, unknown to the MPC — {variants}")
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)

@@ -11,12 +11,33 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from layered_locomotion.config.stack import apply_overrides, config_from_dict
 from layered_locomotion.scheduler import RunResult, build_stack
+from layered_locomotion.scheduler.loop import ProgressCallback
 
 
-def run_config_dict(data: Mapping[str, Any], *, overrides: Sequence[str] = ()) -> RunResult:
-    """Validate, build and run a stack given as a mapping."""
+def run_config_dict(
+    data: Mapping[str, Any], *, overrides: Sequence[str] = (), progress: ProgressCallback | None = None
+) -> RunResult:
+    """Validate, build and run a stack given as a mapping; ``progress`` is the
+    run's (:meth:`~layered_locomotion.scheduler.Stack.run`)."""
     config = config_from_dict(apply_overrides(_deep_copy(data), overrides))
-    return build_stack(config).run()
+    return build_stack(config).run(progress=progress)
+
+
+class CaseProgress:
+    """A run's progress as one line per ``step_percent`` on stderr, named after
+    the case: several worker processes share the stream, so no bar redrawn in
+    place. Use as the run's ``progress(ticks_done, ticks_total)``."""
+
+    def __init__(self, label: str, case: object, *, step_percent: int = 10) -> None:
+        self.prefix = f"[{label}] {case}"
+        self.step_percent = step_percent
+        self._reported = 0  # percent already printed
+
+    def __call__(self, done: int, total: int) -> None:
+        percent = 100 * done // total
+        if percent >= self._reported + self.step_percent:
+            self._reported = percent - percent % self.step_percent
+            print(f"{self.prefix}: {self._reported:3d} %", file=sys.stderr, flush=True)
 
 
 def _deep_copy(data: Any) -> Any:

@@ -21,7 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from layered_locomotion.experiments.common import format_table, run_config_dict, run_parallel, write_table
+from layered_locomotion.experiments.common import (
+    CaseProgress,
+    format_table,
+    run_config_dict,
+    run_parallel,
+    write_table,
+)
 
 COM_HEIGHT = 0.53
 FINAL_TOLERANCE_XY = 0.1  # [m]
@@ -70,7 +76,9 @@ def final_target() -> np.ndarray:
 
 def run_case(job: Fig1Job) -> dict[str, Any]:
     horizon, knot_dt = CASES[job.case]
-    result = run_config_dict(base_config(job.variant, horizon, knot_dt), overrides=job.overrides)
+    result = run_config_dict(
+        base_config(job.variant, horizon, knot_dt), overrides=job.overrides, progress=CaseProgress("fig1", job)
+    )
     log = result.log
     mass = 56.7
     com = log["com"]
@@ -136,7 +144,7 @@ def plot_case(path: Path, case: str, runs: dict[str, dict[str, Any]]) -> None:
     axes[3].set_ylabel("‖h_ang‖/m [m²/s]")
     axes[3].set_xlabel("time [s]")
     axes[0].legend(loc="upper left", fontsize=8)
-    figure.suptitle(f"Fig. 1 case ({case}): N = {horizon}, Δ = {knot_dt} s")
+    figure.suptitle(f"Fig. 1 case ({case}): N = {horizon}, Δ = {knot_dt} s — {', '.join(runs)}")
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
