@@ -188,11 +188,13 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         unknown = set(cases) - set(CASES)
         if unknown:
             raise LayeredLocomotionError(f"unknown fig1 cases {sorted(unknown)}; cases are {sorted(CASES)}")
-        run_fig1(out_dir, cases=cases, variants=tuple(args.variants.split(",")), overrides=overrides, workers=args.workers)
+        variants = tuple((args.variants or "nominal,stable").split(","))
+        run_fig1(out_dir, cases=cases, variants=variants, overrides=overrides, workers=args.workers)
     else:
-        from layered_locomotion.experiments.adaptation import run_adaptation
+        from layered_locomotion.experiments.adaptation import VARIANTS, run_adaptation
 
-        run_adaptation(out_dir, variants=tuple(args.variants.split(",")), overrides=overrides, workers=args.workers)
+        variants = tuple(args.variants.split(",")) if args.variants else tuple(VARIANTS)
+        run_adaptation(out_dir, variants=variants, overrides=overrides, workers=args.workers)
     print(f"results written to {out_dir}/", file=sys.stderr)
     return 0
 
@@ -222,7 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     experiment = commands.add_parser("experiment", help="run one of the paper's experiments")
     experiment.add_argument("name", choices=["fig1", "adaptation", "table1"])
     experiment.add_argument("--out", required=True, help="output directory")
-    experiment.add_argument("--variants", default="nominal,stable")
+    experiment.add_argument("--variants", default=None,
+                            help="comma-separated variants (default: fig1 and table1 nominal,stable; "
+                                 "adaptation nominal,stable,stable_predict_estimate)")
     experiment.add_argument("--cases", default=None, help="fig1 cases, e.g. a,b,c")
     experiment.add_argument("--workers", type=int, default=2, help="worker processes")
     experiment.add_argument("--set-nominal", action="append", default=[], metavar="KEY=VALUE",

@@ -10,7 +10,9 @@ The nominal runs in its default configuration. The stable variant runs with
 :data:`STABLE_OPTIONS` on top of its defaults; docs/experiments.md explains
 why: with the default corner-force regularisers the MPC settles in a state
 where a constant angular momentum and the freedom of ν absorb part of the
-force, z2 vanishes and θ̂ stalls at about 40 % of the force.
+force, z2 vanishes and θ̂ stalls at about 40 % of the force. Its prediction
+leaves θ̂ out, as the paper's Remark says; ``stable_predict_estimate`` is the
+ablation that predicts with it (``predict_with_estimate``).
 """
 
 from __future__ import annotations
@@ -28,22 +30,27 @@ from layered_locomotion.experiments.common import (
     run_parallel,
     write_table,
 )
+from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.messages import GRAVITY
 
 MASS = 56.7
 COM_HEIGHT = 0.53
 
 STABLE_OPTIONS: dict[str, Any] = {
-    # Predict with the current estimate: the predicted closed loop is then the
-    # paper's ż2 = −k2 z2 + ν instead of one that undoes the compensation.
-    "predict_with_estimate": True,
     # θ̂̇ = γ z2 with γ = 20: the default gains (k1 = 0.1) make z2 small.
     "adaptation_gain": 20.0,
     # No corner-force regularisers: they make holding angular momentum cheaper
     # than shifting the centre of pressure, which stalls the adaptation.
     "weights": {"force_symmetry": 0.0, "force": 0.0},
 }
-VARIANT_OPTIONS: dict[str, dict[str, Any]] = {"nominal": {}, "stable": STABLE_OPTIONS}
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "nominal": ("nominal", {}),
+    "stable": ("stable", STABLE_OPTIONS),
+    # Ablation: the prediction includes θ̂, so the predicted closed loop is
+    # ż2 = −k2 z2 + ν instead of one that undoes the compensation.
+    "stable_predict_estimate": ("stable", {**STABLE_OPTIONS, "predict_with_estimate": True}),
+}
+"""Variant name -> (MPC kind, options over the kind's defaults)."""
 
 
 def base_config(variant: str, *, force: list[float], duration_s: float) -> dict[str, Any]:
@@ -56,7 +63,7 @@ def base_config(variant: str, *, force: list[float], duration_s: float) -> dict[
             "duration_s": duration_s,
         },
         "planner": {"kind": "footsteps", "footsteps": "builtin:stand", "com_height": COM_HEIGHT},
-        "mpc": {"kind": variant, "horizon_knots": 12, "knot_dt": 0.1, **VARIANT_OPTIONS.get(variant, {})},
+        "mpc": {"kind": VARIANTS[variant][0], "horizon_knots": 12, "knot_dt": 0.1, **VARIANTS[variant][1]},
         "wbc": {"kind": "passthrough"},
         "sim": {"kind": "centroidal"},
         "scenario": {"com_force": force, "com_force_start_s": 0.0},
@@ -137,14 +144,19 @@ def run_adaptation(
     *,
     force_fraction: float = 0.10,
     duration_s: float = 30.0,
-    variants: tuple[str, ...] = ("nominal", "stable"),
+    variants: tuple[str, ...] = tuple(VARIANTS),
     overrides: dict[str, tuple[str, ...]] | None = None,
     workers: int = 2,
 ) -> list[dict[str, Any]]:
-    """Run both variants, write ``results.json``/``.csv`` and ``adaptation.png``."""
+    """Run the variants (names of :data:`VARIANTS`; ``overrides`` per MPC
+    kind), write ``results.json``/``.csv`` and ``adaptation.png``."""
+    unknown = sorted(set(variants) - set(VARIANTS))
+    if unknown:
+        raise ConfigError(f"unknown adaptation variants {unknown}; variants are {sorted(VARIANTS)}", path="--variants")
     overrides = overrides or {}
     force = [force_fraction * MASS * float(-GRAVITY[2]), 0.0, 0.0]
-    jobs = [AdaptationJob(variant, tuple(force), duration_s, tuple(overrides.get(variant, ()))) for variant in variants]
+    jobs = [AdaptationJob(variant, tuple(force), duration_s, tuple(overrides.get(VARIANTS[variant][0], ())))
+            for variant in variants]
     outputs = run_parallel(run_variant, jobs, workers=workers, label="adaptation")
     rows = [output["row"] for output in outputs]
     write_table(out_dir, "results", rows, key="variants")
