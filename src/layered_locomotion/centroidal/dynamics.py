@@ -85,10 +85,3 @@ def centroidal_derivative(
     if external_force is not None:
         force_sum = force_sum + external_force
     return MomentumRate(linear_momentum / mass, force_sum, torque_sum)
-
-
-def corner_world_positions(
-    contact_position: Any, contact_rotation: Any, corners: np.ndarray, *, matmul: Callable = np.dot
-) -> list[Any]:
-    """World positions of a contact's corners: ``p_c + R c_j`` [m]."""
-    return [contact_position + matmul(contact_rotation, corner) for corner in corners]

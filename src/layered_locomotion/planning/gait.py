@@ -50,10 +50,6 @@ class PeriodicGait:
     def stance_duration(self) -> float:
         return self.duty_factor * self.period
 
-    @property
-    def swing_duration(self) -> float:
-        return (1.0 - self.duty_factor) * self.period
-
     def _cycles(self, name: str, time: float) -> float:
         """Cycles elapsed since the foot's first touchdown (may be negative)."""
         return self.frequency * (time - self.start_time) + self.offsets[name]
