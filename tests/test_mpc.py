@@ -10,7 +10,7 @@ import pytest
 
 from layered_locomotion.centroidal.stability import adaptive_feedback, lyapunov_rate, tracking_errors
 from layered_locomotion.config.stack import config_from_dict
-from layered_locomotion.messages import CentroidalState
+from layered_locomotion.messages import GRAVITY, CentroidalState
 from layered_locomotion.testing.problems import REDUCED_ROBOT, build_reduced_mpc, fig1_single_support
 from layered_locomotion.scheduler import Stack, build_stack, layer_context
 from layered_locomotion.sim.centroidal import CentroidalSimulator
@@ -43,10 +43,22 @@ def test_solution_respects_cones_and_contact_box(kind, walking):
         solution, plan.contact_plan, time=time,
         lower=np.array(box.contact_box_lower), upper=np.array(box.contact_box_upper),
     ) <= 1e-6
-    # No force on the swinging foot; the stance foot carries roughly the weight.
-    assert np.all(solution.corner_forces["left_foot"][0] == 0)
+    # The left foot is unloaded exactly at the knots the plan has it in the air, and
+    # loaded by the optimiser once it has landed; the stance foot carries roughly the weight.
+    knot_times = time + mpc.knot_dt * np.arange(mpc.horizon)
+    swinging = np.array([not plan.contact_plan.is_active("left_foot", t) for t in knot_times])
+    assert swinging[0] and not swinging[-1]  # the horizon holds the swing and the landing
+    left_load = solution.corner_forces["left_foot"].sum(axis=1)[:, 2]  # (N,) [N]
+    np.testing.assert_array_equal(left_load == 0.0, swinging)
+    assert np.all(left_load[~swinging] > 0.1 * ROBOT.mass * 9.81)
     support = solution.corner_forces["right_foot"][0].sum(axis=0)[2]
     assert 0.5 * ROBOT.mass * 9.81 < support < 1.5 * ROBOT.mass * 9.81
+    # The reported forces are the ones the predicted motion was integrated with
+    # (explicit Euler of m v̇ = Σ f + m g): a mask applied to the reported forces
+    # but not in the problem, or at other knots, breaks this.
+    rates = ROBOT.mass * np.diff(solution.com_velocity, axis=0) / mpc.knot_dt
+    totals = np.array([solution.total_force(k) for k in range(mpc.horizon)]) + ROBOT.mass * GRAVITY
+    np.testing.assert_allclose(rates, totals, atol=1e-6 * ROBOT.mass * 9.81)
     # the left foot lands (t = 2 s, knot 8) inside the box around its next foothold
     assert np.linalg.norm(solution.footholds["left_foot"][:2] - [0.2, 0.08]) <= 0.05 * np.sqrt(2) + 1e-6
 
