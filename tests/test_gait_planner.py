@@ -254,10 +254,14 @@ def test_stepping_down_a_ledge_needs_room_for_the_shin():
     selector, height = _pyramid_selector()
     top = 3 * 0.08 + 0.0265  # foot centre on the top platform (x in [1.65, 2.25])
     hip = np.array([2.25, 0.0, top + 0.31])  # the hip right above the top's far edge
-    # 5 cm past the edge, on the level below: level ground, but the shin would touch the edge.
-    foot = np.array([2.30, 0.0, 2 * 0.08 + 0.0265])
-    assert selector.level(foot[:2]) is False or selector.level(np.array([2.32, 0.0]))
-    assert not selector.leg_clear(np.array([2.32, 0.0, foot[2]]), hip, 0.0)
+    # 5 cm past the edge, on the level below: within flat_radius (6 cm) of the edge, not level.
+    assert not selector.level(np.array([2.30, 0.0]))
+    # 7 cm past it: level ground, but from this hip the shin would touch the edge ...
+    foot = np.array([2.32, 0.0, 2 * 0.08 + 0.0265])
+    assert selector.level(foot[:2])
+    assert not selector.leg_clear(foot, hip, 0.0)
+    # ... while from a hip 10 cm ahead of the foot (the shin leaning away from the edge) it is clear.
+    assert selector.leg_clear(foot, foot + np.array([0.1, 0.0, 0.31]), 0.0)
     # The knee of the two-link leg is behind the foot, as on the robot.
     knee = selector.knee(np.array([0.24, -0.134, 0.026]), np.array([0.24, -0.134, 0.337]), 0.0)
     np.testing.assert_allclose(knee, [0.044, -0.134, 0.1815], atol=1e-3)  # Aliengo's nominal posture (MuJoCo)
