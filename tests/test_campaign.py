@@ -127,14 +127,30 @@ def test_seed_is_reproducible_and_independent_of_the_variant():
     assert table1.sample_trial(5) == table1.sample_trial(5)
 
 
-def test_sampled_ranges():
-    samples = [table1.sample_trial(seed) for seed in range(2000)]
-    for name, (low, high) in (("forward_speed", table1.FORWARD_SPEED_RANGE), ("yaw_rate", table1.YAW_RATE_RANGE),
-                              ("rise", table1.RISE_RANGE), ("go", table1.GO_RANGE)):
-        values = np.array([getattr(s, name) for s in samples])
-        assert low <= values.min() and values.max() < high
-        assert values.min() < low + 0.02 * (high - low) and values.max() > high - 0.02 * (high - low)
-    assert (0.1, 0.3) == table1.FORWARD_SPEED_RANGE and (0.05, 0.10) == table1.RISE_RANGE
+# The protocol's ranges (Table I: uniform speed, yaw rate, stair rise and go), written out
+# here rather than read from table1, so that a wrong constant there fails.
+PROTOCOL_RANGES = {"forward_speed": (0.1, 0.3), "yaw_rate": (-0.2, 0.2), "rise": (0.05, 0.10), "go": (0.5, 1.0)}
+
+
+def test_trial_configs_span_the_protocol_ranges(base_config):
+    from layered_locomotion.config.stack import read_yaml
+
+    settings = table1.CampaignSettings(read_yaml(base_config), str(base_config), 10.0, 0)
+    specs = table1.make_specs(trials=200, seed=3, payloads=[0], terrains=["stairs"], variants=["stable"])
+    configs = [table1.trial_config(table1.TrialJob(spec, settings))[0] for spec in specs]
+    reached = {  # what the runs are given, not what was drawn
+        "forward_speed": [c.planner.forward_speed for c in configs],
+        "yaw_rate": [c.planner.yaw_rate for c in configs],
+        "rise": [c.scenario.terrain.rise for c in configs],
+        "go": [c.scenario.terrain.go for c in configs],
+    }
+    for name, (low, high) in PROTOCOL_RANGES.items():
+        values, width = np.array(reached[name]), high - low
+        assert low <= values.min() and values.max() <= high, name
+        # Uniform over the whole range: both ends reached, centred (200 draws: σ of the mean 0.02 width).
+        assert values.min() < low + 0.05 * width and values.max() > high - 0.05 * width, name
+        assert np.mean(values) == pytest.approx((low + high) / 2, abs=0.08 * width), name
+        assert len(set(values)) == len(values), name  # one draw per trial
 
 
 def test_pyramid_placement_rule():
@@ -331,11 +347,36 @@ def test_results_aggregation_and_outputs(tmp_path, base_config, capsys):
         assert cell["com_z_error_std"] == pytest.approx(np.std(ok))
     by_cell = {(c["terrain"], c["payload_kg"], c["variant"]): c for c in cells}
     nominal_15, stable_15 = by_cell[("flat", 15.0, "nominal")], by_cell[("flat", 15.0, "stable")]
-    assert stable_15["success_rate"] == 1.0 and stable_15["com_z_error_mean"] == pytest.approx(0.03, abs=2e-3)
+    # The paper's figures are attached to their own cells.
     assert nominal_15["paper_success_rate"] == 0.64 and stable_15["paper_com_z_error_mean"] == 0.017
     assert (out / "table1_success.png").stat().st_size > 0 and (out / "table1_com_z_error.png").stat().st_size > 0
     printed = capsys.readouterr().out
     assert "Table I" in printed and "64/94" in printed and "stairs" in printed
+
+
+def test_com_z_error_is_the_mean_absolute_height_error_where_a_plan_exists(base_config):
+    """A hand-made log through the trial runner: the record holds mean |Δz| over
+    the rows with a reference, ignoring x/y, the sign and the rows without a plan."""
+    from layered_locomotion.config.stack import read_yaml
+
+    reference = np.array([[np.nan] * 3, [0.0, 0.0, 0.30], [0.1, 0.0, 0.30], [0.2, 0.0, 0.31]])
+    com = np.array([[0.0, 0.0, 0.90], [0.5, 0.2, 0.31], [0.1, -0.4, 0.27], [0.2, 0.0, 0.33]])  # Δz: +1, −3, +2 cm
+
+    def simulate(config) -> RunResult:
+        return RunResult(success=True, completed=True, fell=False, error=None, ticks_run=40, sim_time_s=0.04,
+                         wall_time_s=0.01, call_counts={"mpc": 4}, fallbacks={"mpc": 0, "wbc": 0},
+                         solve_times_s={"mpc": [1e-3]},
+                         log={"time": np.arange(4) * 0.01, "com": com, "com_reference": reference})
+
+    settings = table1.CampaignSettings(read_yaml(base_config), str(base_config), 2.0, 0)
+    spec = table1.make_specs(trials=1, seed=0, payloads=[0], terrains=["flat"], variants=["stable"])[0]
+    record = table1.run_trial(table1.TrialJob(spec, settings), simulate=simulate)
+    assert record["com_z_error"] == pytest.approx(0.02, abs=1e-12)
+    assert record["com_z_error_max"] == pytest.approx(0.03, abs=1e-12)
+    assert record["com_z_error_square_mean"] == pytest.approx((1 + 9 + 4) / 3 * 1e-4, abs=1e-15)
+    assert record["com_z_error_samples"] == 3
+    (cell,) = table1.aggregate([record], payloads=[0], terrains=["flat"], variants=["stable"])
+    assert cell["com_z_error_mean"] == pytest.approx(0.02, abs=1e-12) and cell["success_rate"] == 1.0
 
 
 def test_aggregate_uses_successful_trials_only():
@@ -436,12 +477,17 @@ def test_one_real_aliengo_trial(tmp_path):
                               base_config=table1.default_base_config(REPO), workers=1, quiet=True, plots=False,
                               allow_dirty=True)
     (record,) = read_trials(out)
-    for name in ("success", "fell_time_s", "fallbacks", "wall_time_s", "real_time_factor", "command",
-                 "terrain_params", "com_z_error", "seed", "overrides"):
-        assert name in record
-    assert record["exception"] is None and record["sim_time_s"] > 0
-    assert math.isfinite(record["com_z_error"]) and 0 <= record["com_z_error"] < 0.2
-    assert cells[0]["trials"] == 1
+    # On flat ground without a payload the stable MPC walks the whole trial.
+    assert record["exception"] is None and record["error"] is None
+    assert record["success"] is True and record["fell"] is False and record["fell_time_s"] is None
+    assert record["sim_time_s"] == pytest.approx(1.5)
+    assert record["fallbacks"]["wbc"] == 0
+    assert math.isfinite(record["com_z_error"]) and 0 <= record["com_z_error"] < 0.005  # 0.6 mm measured
+    sample = table1.sample_trial(record["seed"])
+    assert record["command"]["forward_speed"] == sample.forward_speed and record["terrain_params"] == {"kind": "flat"}
+    assert record["wall_time_s"] > 0 and record["real_time_factor"] > 0
+    assert cells[0]["trials"] == 1 and cells[0]["success_rate"] == 1.0
+    assert cells[0]["com_z_error_mean"] == pytest.approx(record["com_z_error"])
 
 
 # ------------------------------------------------------------- provenance
