@@ -67,21 +67,39 @@ def test_commanded_heading_reaches_the_base_orientation_task(yaw_rate):
     assert wbc.fallback_count == 0
 
 
-def test_base_orientation_task_targets_the_reference_rate():
-    from layered_locomotion.wbc.qp_tasks import BaseOrientationTask, VariableLayout
+@pytest.mark.parametrize("yaw_rate", [0.2, -0.2])
+def test_standing_robot_turns_at_the_planned_yaw_rate(yaw_rate):
+    """Closed loop (WBC at 200 Hz, MuJoCo): a plan turning in place at ``yaw_rate``
+    yaws the standing base in that direction at close to that rate within 0.3 s.
+    Without the rate in the base task (orientation error alone) the base reaches
+    less than half the rate by then (0.086 of 0.2 rad/s measured)."""
+    from dataclasses import replace
 
-    config = load_config(FLAT)
-    sim, wbc = (build_layer(config, layer, rng=np.random.default_rng(0)) for layer in ("sim", "wbc"))
+    import pinocchio as pin
+
+    from layered_locomotion.planning.velocity_reference import HeightProfile, VelocityCommandTrajectory
+    from layered_locomotion.testing.stacks import build_layer_from_dict, standing_stack_dict
+
+    data = standing_stack_dict("aliengo")
+    sim, planner, wbc = (build_layer_from_dict(data, layer) for layer in ("sim", "planner", "wbc"))
     state = sim.reset()
-    q, v = wbc.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
-    terms = wbc.terms_builder.compute(q, v)
-    task = BaseOrientationTask(weight=1.0, kp=0.0, kd=20.0)
-    task.reference = terms.base_rotation
-    layout = VariableLayout(nv=wbc.nv, stance=(), corner_counts=())
-    _, still, _ = task.residual(terms, layout)
-    task.angular_velocity = np.array([0.0, 0.0, 0.2])
-    _, turning, _ = task.residual(terms, layout)
-    np.testing.assert_allclose(turning - still, [0.0, 0.0, 20.0 * 0.2])
+    planner.reset(initial_state=state)
+    wbc.reset(initial_state=state)
+    com = state.centroidal.com_position
+    plan = replace(planner.step(state, tick=0, time=0.0), com_trajectory=VelocityCommandTrajectory(
+        start_time=0.0, origin=com, heading=0.0, body_velocity=(0.0, 0.0), yaw_rate=yaw_rate,
+        height=HeightProfile.constant(float(com[2]))))  # all feet stay down (the stand plan's contacts)
+    for tick in range(300):
+        if tick % 5 == 0:
+            command = wbc.step(state, plan, _still_mpc(state, wbc.robot.corners(), tick=tick), tick=tick, time=tick * 1e-3)
+        state = sim.step(command, tick=tick, time=tick * 1e-3)
+    assert not state.fallen and wbc.fallback_count == 0
+    w, x, y, z = state.qpos[3:7]
+    rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
+    measured_rate = (rotation @ state.qvel[3:6])[2]  # MuJoCo's free-joint angular velocity is in the body frame
+    assert 0.7 * abs(yaw_rate) < math.copysign(1.0, yaw_rate) * measured_rate < 1.1 * abs(yaw_rate)  # 0.17 measured
+    heading = yaw_of(rotation)
+    assert 0.4 * abs(yaw_rate) * 0.3 < math.copysign(1.0, yaw_rate) * heading < abs(yaw_rate) * 0.3  # 0.035 of 0.06
 
 
 class _Pitched:
