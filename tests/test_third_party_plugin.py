@@ -6,6 +6,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 from layered_locomotion import registry
@@ -83,6 +84,33 @@ def test_third_party_mpc_is_discovered_and_builds(plugin_path):
     result = build_stack(config).run()
     assert result.success and result.call_counts["mpc"] == 3
     assert type(build_stack(config).mpc).__name__ == "DampedMpc"
+
+
+def test_the_plugins_extension_changes_the_solution(plugin_path):
+    """The plugin's ``extend`` cost reaches the solved problem: the stance foot's
+    force changes less from knot to knot than the nominal's, and with a zero
+    weight the solution is the nominal's."""
+    from layered_locomotion.testing.problems import build_reduced_mpc, fig1_single_support
+
+    plan, state, time = fig1_single_support()
+
+    def solve(kind, **options):
+        mpc = build_reduced_mpc(kind, horizon_knots=10, **options)
+        mpc.reset(initial_state=state)
+        solution = mpc.step(state, plan, tick=state.tick, time=time)
+        assert solution.stats.success, kind
+        return solution
+
+    def stance_force_rate(solution) -> float:  # Σ_k ‖f_{k+1} − f_k‖² over the right foot's corners [N²]
+        return float(np.sum(np.diff(solution.corner_forces["right_foot"], axis=0) ** 2))
+
+    nominal = solve("nominal")
+    damped = solve("damped", extra_rate_weight=100.0)
+    unweighted = solve("damped", extra_rate_weight=0.0)
+    assert stance_force_rate(damped) < 0.5 * stance_force_rate(nominal)  # 1.2e3 vs 5.9e3 measured
+    for name, forces in nominal.corner_forces.items():
+        np.testing.assert_allclose(unweighted.corner_forces[name], forces, rtol=0, atol=1e-6)
+    assert not np.allclose(damped.com_position, nominal.com_position, rtol=0, atol=1e-3)
 
 
 def test_cli_lists_the_third_party_kind(plugin_path):
