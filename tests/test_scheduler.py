@@ -8,7 +8,9 @@ from pydantic import ValidationError
 
 from layered_locomotion.config.schedule import ScheduleConfig
 from layered_locomotion.config.stack import StackConfig
+from layered_locomotion.messages import WbcCommand
 from layered_locomotion.scheduler import Hold, Stack
+from layered_locomotion.scheduler.recorder import Recorder
 from layered_locomotion.testing.fakes import EventLog, FakeMpc, FakePlanner, FakeSim, FakeWbc
 
 LAYER_CONFIGS = {
@@ -157,3 +159,47 @@ def test_unexpected_exception_is_reported_with_the_recorded_log():
     assert not result.success and not result.completed
     assert "ZeroDivisionError" in result.error and "bug in a plugin" in result.error
     assert result.ticks_run == 50 and len(result.log["time"]) == 51
+
+
+class _LimpWbc(FakeWbc):
+    """Commands no force: the reduced model falls freely."""
+
+    def step(self, state, plan, mpc, *, tick, time):
+        super().step(state, plan, mpc, tick=tick, time=time)
+        return WbcCommand(tick=tick)
+
+
+class _CountingRecorder(Recorder):
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.rows_at: list[float] = []
+
+    def record(self, state, plan, mpc, command=None) -> None:
+        self.rows_at.append(state.time)
+        super().record(state, plan, mpc, command)
+
+
+def test_a_simulator_period_of_two_ticks():
+    # Sim at 500 Hz on a 1 kHz tick: it steps on even ticks over 2 ms, the WBC every tick.
+    from layered_locomotion.scheduler.loop import layer_context
+    from layered_locomotion.sim.centroidal import CentroidalSimulator
+
+    config = StackConfig.model_validate({
+        "schedule": {"base_rate_hz": 1000, "rates": {**RATES, "wbc": 1000, "sim": 500}, "duration_s": 0.2},
+        **LAYER_CONFIGS,
+    })
+    assert config.schedule.period_ticks("sim") == 2
+    log = EventLog()
+    sim = CentroidalSimulator(config.sim, layer_context(config, "sim", np.random.default_rng(0)))
+    stack = Stack(config=config, planner=FakePlanner(log), mpc=FakeMpc(log), wbc=_LimpWbc(log), sim=sim)
+    recorder = _CountingRecorder(base_dt=config.schedule.base_dt)
+    result = stack.run(recorder=recorder)
+    assert result.completed and result.ticks_run == 200 and result.sim_time_s == 0.2
+    assert result.call_counts == {"planner": 2, "mpc": 10, "wbc": 200, "sim": 100}
+    # One row at reset and one per sim step, at the time the step ends: 0, 2, ..., 200 ms.
+    expected_times = np.arange(101) * 0.002
+    np.testing.assert_allclose(recorder.rows_at, expected_times, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(result.log["time"], expected_times, rtol=0, atol=1e-15)
+    # Each step integrates its whole 2 ms: free fall from rest, z = z0 − g t²/2 at every row.
+    z = result.log["com"][:, 2]
+    np.testing.assert_allclose(z, z[0] - 0.5 * 9.81 * expected_times**2, rtol=0, atol=1e-12)
