@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
-from layered_locomotion.testing.models import robot_param
+from layered_locomotion.testing.models import robot_available
 from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
 from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
 
@@ -17,6 +19,19 @@ from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.testing.fakes import constant_mpc
 
 pytestmark = pytest.mark.usefixtures("repo_cwd")
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _flat_foot_robot() -> str:
+    """A humanoid with flat, four-corner feet (6 held rows per foot): ergoCub when
+    its files are there (../shared, relative to the repository, as the tests
+    run), else G1 from the pip packages — so CI covers these paths too."""
+    with contextlib.chdir(REPO):
+        return "ergocub" if robot_available("ergocub") else "g1"
+
+
+FLAT_FOOT_ROBOT = _flat_foot_robot()
 
 
 def layers(robot: str = "aliengo", **wbc_options):
@@ -150,7 +165,7 @@ def _stepped(robot: str, **wbc_options):
     return wbc, plan, wbc.terms_builder.compute(q, v)
 
 
-@pytest.mark.parametrize("robot", ["aliengo", robot_param("ergocub")])
+@pytest.mark.parametrize("robot", ["aliengo", FLAT_FOOT_ROBOT])
 def test_fast_cost_assembly_equals_the_sum_of_tasks(robot):
     from layered_locomotion.messages import ContactPhase
     from layered_locomotion.wbc.qp_tasks import Task
@@ -184,7 +199,7 @@ def test_fast_cost_assembly_equals_the_sum_of_tasks(robot):
         assert np.allclose(block[4], rotation[:, 2])
 
 
-@pytest.mark.parametrize("robot", ["aliengo", robot_param("ergocub")])
+@pytest.mark.parametrize("robot", ["aliengo", FLAT_FOOT_ROBOT])
 def test_solution_satisfies_the_dynamics_and_holds_the_contacts(robot):
     sim, planner, wbc, state = layers(robot)
     plan = planner.step(state, tick=0, time=0.0)
@@ -205,7 +220,7 @@ def test_solution_satisfies_the_dynamics_and_holds_the_contacts(robot):
         assert np.allclose(acceleration, wanted, atol=1e-5)
 
 
-@pytest.mark.parametrize("robot", ["aliengo", robot_param("ergocub")])
+@pytest.mark.parametrize("robot", ["aliengo", FLAT_FOOT_ROBOT])
 def test_robot_terms_match_pinocchio_references(robot):
     import pinocchio as pin
 
