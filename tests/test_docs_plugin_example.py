@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "plugins.md"
-BLOCK = re.compile(r"^```[a-z]*\n# file: (?P<path>\S+)\n(?P<body>.*?)^```$", re.S | re.M)
+BLOCK = re.compile(r"^```[a-z]*\n# file: (?P<path>\S+)\n(?P<body>.*?)^```$", re.DOTALL | re.MULTILINE)
 EXPECTED_FILES = {
     "pyproject.toml",
     "src/com_floor_mpc/__init__.py",
@@ -47,7 +47,7 @@ def documented_output() -> list[str]:
     a language after the ``compare.py`` block."""
     text = DOC.read_text()
     compare = next(match for match in BLOCK.finditer(text) if match["path"] == "compare.py")
-    blocks = re.finditer(r"^```(?P<language>[a-z]*)\n(?P<body>.*?)^```$", text[compare.end():], re.S | re.M)
+    blocks = re.finditer(r"^```(?P<language>[a-z]*)\n(?P<body>.*?)^```$", text[compare.end():], re.DOTALL | re.MULTILINE)
     output = next((block["body"] for block in blocks if not block["language"]), None)
     assert output is not None, "no output block after compare.py"
     return output.splitlines()
@@ -73,7 +73,7 @@ def installed(tmp_path_factory) -> tuple[Path, dict[str, str]]:
     # environment from the package index, as any pip install of a plugin does.
     if all(importlib.util.find_spec(name) for name in ("setuptools", "wheel")):
         command.insert(4, "--no-build-isolation")
-    build = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    build = subprocess.run(command, check=False, capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stdout + build.stderr
     entry_points = next(site.glob("com_floor_mpc-*.dist-info")) / "entry_points.txt"
     assert "com_floor = com_floor_mpc.config:ComFloorMpcConfig" in entry_points.read_text()
@@ -82,7 +82,7 @@ def installed(tmp_path_factory) -> tuple[Path, dict[str, str]]:
 
 
 def run(arguments: list[str], *, cwd: Path, env: dict[str, str]) -> str:
-    done = subprocess.run([sys.executable, *arguments], cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+    done = subprocess.run([sys.executable, *arguments], check=False, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     return done.stdout
 
