@@ -199,7 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="run a stack config")
-    run.add_argument("config", help="stack YAML file")
+    run.add_argument("config", help="stack YAML file (paths are relative to the working directory)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key (YAML value)")
     run.add_argument("--out", help="directory for summary.json, the time series and plots")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -208,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=_cmd_run)
 
     validate = commands.add_parser("validate", help="check a stack config without running it")
-    validate.add_argument("config")
+    validate.add_argument("config", help="stack YAML file (paths are relative to the working directory)")
     validate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     validate.set_defaults(handler=_cmd_validate)
 
