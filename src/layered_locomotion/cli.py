@@ -204,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="run a stack config")
-    run.add_argument("config", help="stack YAML file")
+    run.add_argument("config", help="stack YAML file (paths are relative to the working directory)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key (YAML value)")
     run.add_argument("--out", help="directory for summary.json, the time series and plots")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -213,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=_cmd_run)
 
     validate = commands.add_parser("validate", help="check a stack config without running it")
-    validate.add_argument("config")
+    validate.add_argument("config", help="stack YAML file (paths are relative to the working directory)")
     validate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     validate.set_defaults(handler=_cmd_validate)
 
@@ -239,9 +239,10 @@ def build_parser() -> argparse.ArgumentParser:
     table1.add_argument("--terrains", default=None, help="flat,stairs (the default)")
     table1.add_argument("--seed", type=int, default=None, help="campaign seed (default 0)")
     table1.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                        help="simulated seconds per trial (default 5)")
+                        help="simulated seconds per trial (default 10)")
     table1.add_argument("--base-config", default=None, metavar="PATH",
-                        help="stack YAML (default configs/aliengo_trot.yaml, else configs/aliengo_trot_flat.yaml)")
+                        help="stack YAML (default configs/aliengo_table1.yaml, else configs/aliengo_trot_flat.yaml, "
+                             "looked up in the working directory, then in the source checkout)")
     table1.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
                         help="override a key of every trial's stack")
     table1.add_argument("--executor", choices=["local", "dask"], default=None,
