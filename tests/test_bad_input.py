@@ -179,3 +179,19 @@ def test_nan_in_a_robot_description_is_refused(capsys, tmp_path):
     line = cli_error(capsys, "validate", TROT, "--set", f"robot.name={path}")
     assert line.startswith("error: robot.name: invalid robot description")
     assert "contacts.0.offset.2: Input should be a finite number; friction: Input should be a finite number" in line
+
+
+def test_a_parameter_without_value_names_itself():
+    from layered_locomotion.centroidal.nlp import NlpBuilder
+    from layered_locomotion.exceptions import PluginError
+
+    builder = NlpBuilder()
+    x = builder.variable("x", 2)
+    floor = builder.parameter("floor", 2)
+    builder.add_least_squares(x - floor, 1.0)
+    builder.constrain(x, lower=-1.0, family="box")
+    nlp = builder.build(solver="ipopt", options={"print_time": False, "ipopt.print_level": 0}, name="toy")
+    with pytest.raises(PluginError, match=r"toy: parameters declared but given no value: \['floor'\]"):
+        nlp.pack_parameters({})
+    with pytest.raises(PluginError, match="'floor': expected shape"):
+        nlp.pack_parameters({"floor": [1.0, 2.0, 3.0]})

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, Mapping, NamedTuple, Sequence
 import casadi
 import numpy as np
 
-from layered_locomotion.exceptions import ConfigError, SolverError
+from layered_locomotion.exceptions import ConfigError, PluginError, SolverError
 from layered_locomotion.messages import SolverStats
 
 if TYPE_CHECKING:
@@ -306,12 +306,15 @@ class CompiledNlp:
     def pack_parameters(self, values: Mapping[str, Any]) -> np.ndarray:
         missing = set(self.parameters) - set(values)
         if missing:
-            raise KeyError(f"missing parameter values: {sorted(missing)}")
+            raise PluginError(
+                f"{self.name}: parameters declared but given no value: {sorted(missing)} "
+                "(an MPC's extra_parameters() must return every parameter its extend() declares)"
+            )
         out = np.empty(self.n_p)
         for name, block in self.parameters.items():
             array = np.asarray(values[name], dtype=float)
             if array.size != block.shape[0] * block.shape[1]:
-                raise ValueError(f"parameter {name}: expected shape {block.shape}, got {array.shape}")
+                raise PluginError(f"{self.name}: parameter {name!r}: expected shape {block.shape}, got {array.shape}")
             out[block.offset : block.offset + array.size] = np.reshape(array, block.shape).ravel(order="F")
         return out
 
