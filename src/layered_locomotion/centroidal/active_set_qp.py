@@ -32,14 +32,15 @@ from typing import Any, Mapping
 import numpy as np
 from scipy.linalg.lapack import dpotrf, dpotrs, dtrtrs
 
-from layered_locomotion.centroidal.piqp_qp import QpSolution
+from layered_locomotion.centroidal.qp_backend import QpBackend, QpResult, QpShape
 from layered_locomotion.exceptions import ConfigError
 
 UPPER, LOWER = 1, -1
 
 
-class ActiveSetQp:
-    """Persistent solver for QPs with a fixed number of variables and rows.
+class ActiveSetQp(QpBackend):
+    """Persistent solver for QPs with a fixed number of variables and rows
+    (dense data, warm-started from the previous solve's active set).
 
     Args:
         n, m: variables and rows of ``A``.
@@ -59,8 +60,16 @@ class ActiveSetQp:
         self.equality = np.asarray(equality, bool)
         self.tolerance = float(options.get("feasibility_tolerance", 1e-9))
         self.max_iterations = int(options.get("max_iterations", 10 * n))
-        self.warm_start = bool(options.get("warm_start", True))
+        self.use_warm_start = bool(options.get("warm_start", True))
         self._previous: list[tuple[int, int]] = []  # (row, side) active at the last solution
+
+    name = "active_set"
+    dense = True
+    warm_start = True
+
+    @classmethod
+    def create(cls, shape: QpShape, *, name: str, options: Mapping[str, Any]) -> "ActiveSetQp":
+        return cls(n=shape.n, m=shape.m, equality=shape.equality, options=options)
 
     def _pushed_bounds(self, g: np.ndarray, a: np.ndarray, lba: np.ndarray, uba: np.ndarray) -> list[tuple[int, int]]:
         """Cold start: the rows that bound one variable on the side its cost
@@ -74,15 +83,15 @@ class ActiveSetQp:
         return [(int(r), LOWER) for r in lower] + [(int(r), UPPER) for r in upper]
 
     def solve(self, *, h: np.ndarray, g: np.ndarray, a: np.ndarray, lba: np.ndarray, uba: np.ndarray,
-              lam_a0: np.ndarray | None = None, factor: np.ndarray | None = None) -> QpSolution:
+              lam_a0: np.ndarray | None = None, factor: np.ndarray | None = None) -> QpResult:
         """Solve; ``factor``: the lower Cholesky factor of ``h`` when known."""
         info = 0
         if factor is None:
             factor, info = dpotrf(h, lower=1, clean=1)
         if info != 0:
-            return QpSolution(np.zeros(self.n), np.zeros(self.m), False, "hessian_not_positive_definite", 0)
+            return QpResult(np.zeros(self.n), np.zeros(self.m), False, "hessian_not_positive_definite", 0)
         solver = _GoldfarbIdnani(factor, g, a, lba, uba, self.equality, self.tolerance)
-        start = self._previous if self.warm_start and self._previous else self._pushed_bounds(g, a, lba, uba)
+        start = self._previous if self.use_warm_start and self._previous else self._pushed_bounds(g, a, lba, uba)
         status, iterations = solver.run(start, max_iterations=self.max_iterations)
         lam = np.zeros(self.m)
         for (row, side), u in zip(solver.active, solver.u):
@@ -91,7 +100,7 @@ class ActiveSetQp:
             self._previous = [(row, side) for row, side in solver.active if not self.equality[row]]
         else:
             self._previous = []
-        return QpSolution(x=solver.d, lam_a=lam, success=status == "solved", status=status, iterations=iterations)
+        return QpResult(x=solver.d, lam_a=lam, success=status == "solved", status=status, iterations=iterations)
 
 
 class _GoldfarbIdnani:

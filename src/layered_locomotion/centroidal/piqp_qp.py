@@ -14,30 +14,13 @@ solvers without changing anything else.
 
 from __future__ import annotations
 
-from typing import Any, Mapping, NamedTuple
+from typing import Any, Mapping
 
 import casadi
 import numpy as np
 
+from layered_locomotion.centroidal.qp_backend import QpBackend, QpResult, QpShape
 from layered_locomotion.exceptions import ConfigError
-
-
-class QpSolution(NamedTuple):
-    """Result of one QP solve.
-
-    Attributes:
-        x: primal solution.
-        lam_a: multipliers of the rows of ``A`` (CasADi convention).
-        success: the solver reports an optimal solution.
-        status: the solver's status name.
-        iterations: solver iterations.
-    """
-
-    x: np.ndarray
-    lam_a: np.ndarray
-    success: bool
-    status: str
-    iterations: int
 
 
 class _CscSelection:
@@ -66,8 +49,8 @@ class _CscSelection:
         return self._matrix
 
 
-class PiqpQp:
-    """Persistent PIQP solver for QPs of one fixed sparsity.
+class PiqpQp(QpBackend):
+    """Persistent PIQP solver for QPs of one fixed sparsity (sparse, no warm start).
 
     Args:
         hessian: sparsity of ``H`` (symmetric, n × n).
@@ -116,12 +99,19 @@ class PiqpQp:
                 raise ConfigError(f"PIQP setting {name!r}: {error}", path=f"mpc.sqp.qp_options.{name}") from None
         self._set_up = False
 
+    name = "piqp"
+
+    @classmethod
+    def create(cls, shape: QpShape, *, name: str, options: Mapping[str, Any]) -> "PiqpQp":
+        return cls(hessian=shape.hessian, constraints=shape.constraints, equality=shape.equality, options=options)
+
     def solve(
-        self, *, h: casadi.DM, g: Any, a: casadi.DM, lba: np.ndarray, uba: np.ndarray, lam_a0: np.ndarray | None = None
-    ) -> QpSolution:
+        self, *, h: casadi.DM, g: Any, a: casadi.DM, lba: np.ndarray, uba: np.ndarray,
+        lam_a0: np.ndarray | None = None, factor: np.ndarray | None = None,
+    ) -> QpResult:
         """Solve ``min ½ xᵀHx + gᵀx s.t. lba <= A x <= uba`` (``h``, ``a`` with
-        the sparsities given at construction). ``lam_a0`` is accepted for
-        interface compatibility and unused: an interior point does not warm-start."""
+        the sparsities given at construction). ``lam_a0`` and ``factor`` are
+        unused: an interior point does not warm-start, and the data is sparse."""
         h_nz = np.asarray(h.nonzeros(), float)
         a_nz = np.asarray(a.nonzeros(), float)
         gradient = np.asarray(g, float).ravel()
@@ -147,7 +137,7 @@ class PiqpQp:
         lam_a = np.empty(self.m)
         lam_a[eq] = np.asarray(result.y).ravel()
         lam_a[ineq] = np.asarray(result.z_u).ravel() - np.asarray(result.z_l).ravel()
-        return QpSolution(
+        return QpResult(
             x=np.asarray(result.x, float).ravel(),
             lam_a=lam_a,
             success=status == self._piqp.PIQP_SOLVED,

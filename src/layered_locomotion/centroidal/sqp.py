@@ -12,13 +12,15 @@ Hessian on the sparse path, the multiplier-weighted curvature of the
 nonlinear rows made positive definite on the dense path
 (:mod:`~layered_locomotion.centroidal.dense_qp`).
 
-Two ways to form and solve the QP:
+The QP solver is a :class:`~layered_locomotion.centroidal.qp_backend.QpBackend`
+chosen by name (``qp_solver``); its declared capabilities pick one of two
+ways to form the QP:
 
 * sparse (``piqp``, ``casadi.conic`` plugins): CasADi Functions give the
-  sparse QP data; ``hpipm`` gets the stage-wise layout found by
+  sparse QP data; a ``structured`` backend (``hpipm``) gets the stage-wise layout found by
   :mod:`~layered_locomotion.centroidal.ocp_structure` (cost terms coupling
   consecutive stages are lifted into copies);
-* dense (``active_set``): for condensed problems, the QP data as dense NumPy
+* ``dense`` (``active_set``): for condensed problems, the QP data as dense NumPy
   arrays and the package's dual active-set solver
   (:mod:`~layered_locomotion.centroidal.active_set_qp`), warm-started.
 
@@ -40,10 +42,9 @@ from typing import TYPE_CHECKING, Any, Mapping
 import casadi
 import numpy as np
 
-from layered_locomotion.centroidal.active_set_qp import ActiveSetQp
 from layered_locomotion.centroidal.dense_qp import Convexifier, DenseLinearization
 from layered_locomotion.centroidal.ocp_structure import OcpStructure, detect_structure
-from layered_locomotion.centroidal.piqp_qp import QpSolution
+from layered_locomotion.centroidal.qp_backend import QpBackend, QpShape, StageDims, qp_backend
 from layered_locomotion.exceptions import ConfigError, SolverError
 
 if TYPE_CHECKING:
@@ -51,12 +52,6 @@ if TYPE_CHECKING:
 
 ARMIJO = 1e-4
 """Sufficient-decrease fraction of the line search."""
-
-STRUCTURED_QP_SOLVERS = ("hpipm",)
-"""``conic`` plugins that need the stage-wise layout."""
-
-DENSE_QP_SOLVERS = ("active_set",)
-"""QP solvers on dense matrices (:mod:`~layered_locomotion.centroidal.dense_qp`)."""
 
 
 @dataclass
@@ -127,7 +122,9 @@ class SqpSolver:
         self._dense: DenseLinearization | None = None
         self._factor: np.ndarray | None = None
         self._convexify = Convexifier()
-        if settings.qp_solver in DENSE_QP_SOLVERS:
+        backend = qp_backend(settings.qp_solver)
+        self._qp: QpBackend
+        if backend.dense:
             if least_squares is None:
                 raise ConfigError(f"QP solver {settings.qp_solver!r} needs a least-squares cost", path="mpc.sqp.qp_solver")
             self._dense = DenseLinearization(
@@ -138,8 +135,8 @@ class SqpSolver:
             layout = _identity_layout(self.n_x, self.n_g)
             self.layout = layout
             self._qp_lower, self._qp_upper = layout.bounds(self.lbg, self.ubg)
-            self._qp: Any = ActiveSetQp(n=self.n_x, m=self.n_g, equality=self._qp_lower == self._qp_upper,
-                                        options=settings.qp_options)
+            shape = QpShape(n=self.n_x, m=self.n_g, equality=self._qp_lower == self._qp_upper)
+            self._qp = backend.create(shape, name=name, options=settings.qp_options)
             self._lam_qp = np.zeros(layout.n_rows)
             return
         options: dict[str, Any] = {}
@@ -162,12 +159,13 @@ class SqpSolver:
         gradient = casadi.gradient(f, x)
         jacobian = casadi.jacobian(g, x)
 
-        structured = settings.qp_solver in STRUCTURED_QP_SOLVERS
-        if structured:
+        stages: StageDims | None = None
+        if backend.structured:
             if states is None:
                 raise ConfigError(f"QP solver {settings.qp_solver!r} needs the problem's stages", path="mpc.sqp.qp_solver")
             structure = detect_structure(x, g, self.lbg, self.ubg, states)
             layout = _lift(structure, hessian.sparsity(), self.n_x)
+            stages = StageDims(horizon=layout.horizon, nx=layout.nx, nu=layout.nu, ng=layout.ng)
         else:
             layout = _identity_layout(self.n_x, self.n_g)
         self.layout = layout
@@ -177,15 +175,11 @@ class SqpSolver:
         except RuntimeError as error:
             raise ConfigError(f"cannot compile the SQP functions: {error}", path="mpc.sqp.jit") from None
         self._qp_lower, self._qp_upper = layout.bounds(self.lbg, self.ubg)
-        if settings.qp_solver == "piqp":
-            from layered_locomotion.centroidal.piqp_qp import PiqpQp
-
-            self._qp = PiqpQp(
-                hessian=h_q.sparsity(), constraints=a_q.sparsity(),
-                equality=self._qp_lower == self._qp_upper, options=settings.qp_options,
-            )
-        else:
-            self._qp = ConicQp(name=name, settings=settings, layout=layout, hessian=h_q.sparsity(), constraints=a_q.sparsity())
+        shape = QpShape(
+            n=layout.n_z, m=layout.n_rows, equality=self._qp_lower == self._qp_upper,
+            hessian=h_q.sparsity(), constraints=a_q.sparsity(), stages=stages,
+        )
+        self._qp = backend.create(shape, name=name, options=settings.qp_options)
         self._lam_qp = np.zeros(layout.n_rows)
 
     # ------------------------------------------------------------------ solve
@@ -212,10 +206,9 @@ class SqpSolver:
             h, grad_value, g_value, a, cost_value, g_nlp = self._linearize(x, p, lam)
             if not (np.all(np.isfinite(g_value)) and np.all(np.isfinite(grad_value))):
                 raise SolverError("non-finite constraint or gradient values", problem=self.name, status="non_finite_evaluation")
-            extra = {"factor": self._factor} if self._dense is not None else {}
             solution = self._qp.solve(
                 h=h, g=grad_value, a=a, lba=self._qp_lower - g_value, uba=self._qp_upper - g_value,
-                lam_a0=self._lam_qp, **extra,
+                lam_a0=self._lam_qp, factor=self._factor,
             )
             if not solution.success:
                 raise SolverError(
@@ -228,7 +221,7 @@ class SqpSolver:
             alpha = 1.0
             if settings.line_search:
                 correction = functools.partial(
-                    self._second_order_correction, h=h, gradient=grad_value, a=a, g_value=g_value, extra=extra
+                    self._second_order_correction, h=h, gradient=grad_value, a=a, g_value=g_value
                 )
                 alpha, accepted, corrected = self._line_search(
                     x, p, step, cost=cost_value, constraints=g_nlp,
@@ -271,7 +264,7 @@ class SqpSolver:
         return h, np.asarray(grad).ravel(), np.asarray(g_value).ravel(), a, float(cost_value), np.asarray(g_nlp).ravel()
 
     def _second_order_correction(
-        self, x: np.ndarray, p: np.ndarray, step: np.ndarray, g_trial: np.ndarray, *, h, gradient, a, g_value, extra
+        self, x: np.ndarray, p: np.ndarray, step: np.ndarray, g_trial: np.ndarray, *, h, gradient, a, g_value
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """The step recomputed with the constraints' values at ``x + step``
         (``g(x + d) − A d`` in place of ``g(x)``): the same QP matrices, so it
@@ -282,7 +275,7 @@ class SqpSolver:
             return None
         solution = self._qp.solve(
             h=h, g=gradient, a=a, lba=self._qp_lower - shifted, uba=self._qp_upper - shifted,
-            lam_a0=self._lam_qp, **extra,
+            lam_a0=self._lam_qp, factor=self._factor,
         )
         if not solution.success or not np.all(np.isfinite(solution.x)):
             return None
@@ -342,44 +335,6 @@ class SqpSolver:
             return self._dense.cost_constraints(x, p)
         f, g = self._cost_constraints(x, p)
         return float(f), np.asarray(g).ravel()
-
-
-class ConicQp:
-    """A ``casadi.conic`` QP solver created once, with this module's default
-    options per plugin merged under the user's ``qp_options``."""
-
-    def __init__(self, *, name: str, settings: SqpSettings, layout: "_QpLayout", hessian, constraints) -> None:
-        qp_options: dict[str, Any] = {"error_on_fail": False}
-        if settings.qp_solver == "hpipm":
-            qp_options.update(N=layout.horizon, nx=layout.nx, nu=layout.nu, ng=layout.ng,
-                              hpipm={"mode": "balance", "iter_max": 100})
-        elif settings.qp_solver == "osqp":
-            qp_options.update(osqp={"verbose": False}, warm_start_primal=True, warm_start_dual=True)
-        elif settings.qp_solver == "qpoases":
-            qp_options.update(printLevel="none")
-        elif settings.qp_solver == "qrqp":
-            qp_options.update(print_iter=False, print_header=False)
-        elif settings.qp_solver == "highs":
-            qp_options.update(highs={"output_flag": False})
-        qp_options = _merge(qp_options, settings.qp_options)
-        try:
-            self._conic = casadi.conic(f"{name}_qp", settings.qp_solver, {"h": hessian, "a": constraints}, qp_options)
-        except RuntimeError as error:
-            raise ConfigError(
-                f"cannot create QP solver {settings.qp_solver!r} with options {qp_options}: {error}",
-                path="mpc.sqp.qp_options",
-            ) from None
-
-    def solve(self, *, h, g, a, lba: np.ndarray, uba: np.ndarray, lam_a0: np.ndarray) -> QpSolution:
-        solution = self._conic(h=h, g=g, a=a, lba=lba, uba=uba, lam_a0=lam_a0)
-        stats = self._conic.stats()
-        return QpSolution(
-            x=np.asarray(solution["x"]).ravel(),
-            lam_a=np.asarray(solution["lam_a"]).ravel(),
-            success=bool(stats.get("success", False)),
-            status=str(stats.get("return_status", "unknown")),
-            iterations=int(stats.get("iter_count", -1)),
-        )
 
 
 # ---------------------------------------------------------------------- layouts
@@ -562,14 +517,3 @@ def _lift(structure: OcpStructure, hessian: casadi.Sparsity, n_x: int) -> _QpLay
         row_scale=np.asarray(row_scale, dtype=float), copies=copies, hessian_map=hessian_map,
         horizon=n_stages - 1, nx=nx, nu=nu, ng=list(structure.ng),
     )
-
-
-def _merge(base: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for key, value in extra.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = _merge(dict(out[key]), value)
-        else:
-            out[key] = value
-    return out
-
