@@ -1,5 +1,8 @@
 """Fault injection around the layer calls, and the last-finite-measurement hold.
 
+The injector is a step hook (:mod:`~layered_locomotion.scheduler.hooks`), the
+first of every run: it skips the controller calls that fail, replaces the
+measurement after each simulator step and adds the MPC latency to its delay.
 Everything here happens in the scheduler, generically: the layers are not told
 that a call "failed" or that a measurement was corrupted, exactly as on a
 robot. Draws come from generators of their own, seeded from ``schedule.seed``
@@ -15,6 +18,7 @@ import numpy as np
 
 from layered_locomotion.config.scenario import FaultsConfig
 from layered_locomotion.messages import CentroidalState, RobotState
+from layered_locomotion.scheduler.hooks import LayerStep, StepHook
 
 FAULT_STREAM = 0xFA17
 """Mixed into ``schedule.seed`` to seed the fault generators (not the layers' one)."""
@@ -31,7 +35,7 @@ def state_is_finite(state: RobotState) -> bool:
     return bool(np.isfinite(np.concatenate(arrays, axis=None)).all())
 
 
-class FaultInjector:
+class FaultInjector(StepHook):
     """Decides the injected faults of a run, draw by draw."""
 
     def __init__(self, faults: FaultsConfig, *, seed: int) -> None:
@@ -41,6 +45,27 @@ class FaultInjector:
         self._last_finite: RobotState | None = None
         self.holding = False
         """The latest :meth:`measure` returned a held measurement."""
+
+    def extra_delay_ticks(self, layer: str) -> int:
+        """``faults.mpc_latency_ticks`` for the MPC."""
+        return self.faults.mpc_latency_ticks if layer == "mpc" else 0
+
+    def after_reset(self, step: LayerStep) -> None:
+        self._measure_step(step)
+
+    def before_layer(self, step: LayerStep) -> None:
+        """Skip the MPC or WBC call when its failure is drawn."""
+        if step.layer in ("mpc", "wbc") and self.layer_fails(step.layer):
+            step.skip()
+
+    def after_layer(self, step: LayerStep) -> None:
+        if step.layer == "sim":
+            self._measure_step(step)
+
+    def _measure_step(self, step: LayerStep) -> None:
+        assert step.state is not None  # the simulator's steps carry the true state
+        step.measurement = self.measure(step.state)
+        step.measurement_held = self.holding
 
     def _happens(self, kind: str, probability: float) -> bool:
         return probability > 0.0 and bool(self._rng[kind].random() < probability)

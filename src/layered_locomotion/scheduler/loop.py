@@ -4,6 +4,9 @@ Rules (checked by tests):
 
 * time is an integer tick ``k``; ``t = k * base_dt`` is computed, never accumulated;
 * within a tick the order is fixed: planner -> MPC -> WBC -> sim;
+* step hooks (:mod:`~layered_locomotion.scheduler.hooks`) are called around
+  every layer call in a fixed order: the fault injector first, then the
+  stack's hooks in the order they were added, then the recorder last;
 * a layer fires when ``k % period == 0``, so every layer fires at ``k = 0``;
 * outputs go into zero-order holds stamped with the tick they were made at and
   become visible ``delay_ticks`` later; a consumer whose input has not arrived
@@ -14,9 +17,10 @@ Rules (checked by tests):
   not crash the loop: the held output stays in use (zero-order hold), the event
   is counted in ``RunResult.fallbacks`` and the run goes on; a failure injected
   by ``scenario.faults`` takes the same path (the layer is not called);
-* the layers see the measurement through :class:`~layered_locomotion.scheduler.faults.FaultInjector`
-  (noise, NaN samples); a measurement that is not finite is replaced by the last
-  finite one, counted per layer that used it in ``RunResult.held_measurements``;
+* the layers see the measurement the hooks leave after the simulator's step:
+  :class:`~layered_locomotion.scheduler.faults.FaultInjector` adds noise and NaN
+  samples and replaces a measurement that is not finite by the last finite one,
+  counted per layer that used it in ``RunResult.held_measurements``;
 * a layer named in ``schedule.parallel`` (the MPC, with ``delay_ticks >= 1``)
   steps in a worker process: it is sent the inputs of tick k when it fires
   and the loop waits for its output at the start of tick k + delay, before
@@ -33,7 +37,7 @@ from __future__ import annotations
 
 import time as wall
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -51,6 +55,7 @@ from layered_locomotion.messages import RobotState, WbcCommand
 from layered_locomotion.registry import LAYERS
 from layered_locomotion.scheduler.faults import FaultInjector
 from layered_locomotion.scheduler.holds import Hold
+from layered_locomotion.scheduler.hooks import LayerStep, StepHook
 from layered_locomotion.scheduler.mpc_solves import MpcSolveLog, constraint_summary
 from layered_locomotion.scheduler.recorder import Recorder
 from layered_locomotion.scheduler.worker import LayerWorker, failure_report
@@ -153,8 +158,12 @@ class Stack:
         wbc: WholeBodyController,
         sim: SimulationBackend,
         rng_states: Mapping[str, dict[str, Any]] | None = None,
+        hooks: Sequence[StepHook] = (),
     ) -> None:
         self.config = config
+        self.hooks: list[StepHook] = []
+        for hook in hooks:
+            self.add_hook(hook)
         self.rng_states = dict(rng_states or {})
         self.schedule = config.schedule
         self.planner = planner
@@ -162,6 +171,18 @@ class Stack:
         self.wbc = wbc
         self.sim = sim
         self.periods = {layer: self.schedule.period_ticks(layer) for layer in LAYERS}
+
+    def add_hook(self, hook: StepHook) -> None:
+        """Add a step hook (:mod:`~layered_locomotion.scheduler.hooks`) to every
+        later run; hooks are called in the order they were added, after the
+        fault injector and before the recorder.
+
+        Raises:
+            ConfigError: ``hook`` is not a :class:`~layered_locomotion.scheduler.hooks.StepHook`.
+        """
+        if not isinstance(hook, StepHook):
+            raise ConfigError(f"a step hook must subclass StepHook, got {type(hook).__name__}", path="hooks")
+        self.hooks.append(hook)
 
     def run(
         self,
@@ -185,11 +206,15 @@ class Stack:
     def _run(self, *, progress: ProgressCallback | None, stop_on_fall: bool, recorder: Recorder | None) -> RunResult:
         schedule = self.schedule
         recorder = recorder or Recorder(base_dt=schedule.base_dt)
+        hooks: list[StepHook] = [FaultInjector(self.config.scenario.faults, seed=schedule.seed), *self.hooks, recorder]
         delays = schedule.delay_ticks
-        faults = FaultInjector(self.config.scenario.faults, seed=schedule.seed)
-        plan_hold: Hold = Hold(delays.planner)
-        mpc_hold: Hold = Hold(delays.mpc + self.config.scenario.faults.mpc_latency_ticks)
-        wbc_hold: Hold = Hold(delays.wbc)
+
+        def hold_for(layer: str) -> Hold:
+            return Hold(getattr(delays, layer) + sum(hook.extra_delay_ticks(layer) for hook in hooks))
+
+        plan_hold: Hold = hold_for("planner")
+        mpc_hold: Hold = hold_for("mpc")
+        wbc_hold: Hold = hold_for("wbc")
         counts = {layer: 0 for layer in LAYERS}
         fallbacks = {layer: 0 for layer in LAYERS}
         injected = {layer: 0 for layer in LAYERS}
@@ -199,12 +224,14 @@ class Stack:
         error: str | None = None
         fell = False
         tick = 0
+        now = 0.0
+        holding = False  # the controllers' measurement is a held (earlier) one
         n_ticks = schedule.n_ticks
         start = wall.perf_counter()
 
         def count_call(layer: str) -> None:
             counts[layer] += 1
-            if layer in held and faults.holding:
+            if layer in held and holding:
                 held[layer] += 1
 
         def timed(layer: str, call: Callable[[], Any]) -> Any:
@@ -214,6 +241,22 @@ class Stack:
                 return call()
             finally:
                 solve_times[layer].append(wall.perf_counter() - began)
+
+        def before(layer: str, *, command: WbcCommand | None = None) -> LayerStep:
+            step = LayerStep(
+                layer=layer, tick=tick, time=now, measurement=state, plan=plan_hold.value, mpc=mpc_hold.value,
+                command=command, measurement_held=holding,
+            )
+            for hook in hooks:
+                hook.before_layer(step)
+            if step.skipped:  # an injected failure: as for a SolverError, the held output stays
+                injected[layer] += 1
+                fallbacks[layer] += 1
+            return step
+
+        def after(step: LayerStep) -> None:
+            for hook in hooks:
+                hook.after_layer(step)
 
         remote: LayerWorker | None = None
 
@@ -237,12 +280,17 @@ class Stack:
                 remote = self._mpc_worker()
                 start = wall.perf_counter()  # the worker's start-up is build time, not run time
             truth: RobotState = self.sim.reset(plan=self.planner.initial_plan())
-            state = faults.measure(truth)  # what the controllers see
+            reset = LayerStep(
+                layer="sim", tick=0, time=schedule.time_of(0), measurement=truth, plan=plan_hold.value,
+                mpc=mpc_hold.value, state=truth, output=truth,
+            )
+            for hook in hooks:
+                hook.after_reset(reset)
+            state, holding = reset.measurement, reset.measurement_held  # what the controllers see
             for layer in (self.planner, self.mpc, self.wbc):
                 layer.reset(initial_state=state)
             if remote is not None:
                 remote.reset(initial_state=state)
-            recorder.record(truth, plan_hold.value, mpc_hold.value, None)
             for tick in range(n_ticks):
                 now = schedule.time_of(tick)
                 if remote is not None:
@@ -250,12 +298,15 @@ class Stack:
                 for hold in (plan_hold, mpc_hold, wbc_hold):
                     hold.advance(tick)
                 if tick % self.periods["planner"] == 0:
-                    plan = timed("planner", lambda: self.planner.step(state, tick=tick, time=now))
-                    plan_hold.put(plan, tick=tick)
+                    step = before("planner")
+                    if not step.skipped:
+                        step.output = timed("planner", lambda: self.planner.step(state, tick=tick, time=now))
+                        plan_hold.put(step.output, tick=tick)
+                    after(step)
                 if tick % self.periods["mpc"] == 0 and plan_hold.value is not None:
-                    if faults.layer_fails("mpc"):
-                        injected["mpc"] += 1
-                        fallbacks["mpc"] += 1  # as for a SolverError: the previous output stays held
+                    step = before("mpc")
+                    if step.skipped:
+                        pass
                     elif remote is not None:
                         count_call("mpc")
                         remote.submit(state, plan_hold.value, tick=tick, time=now)
@@ -269,37 +320,44 @@ class Stack:
                                 fallbacks["mpc"] += 1
                             mpc_hold.put(solution, tick=tick)
                             mpc_solves.record(solution, time=now)
+                            step.output = solution
                         except SolverError:
                             fallbacks["mpc"] += 1  # keep holding the previous output
+                    after(step)
                 if (
                     tick % self.periods["wbc"] == 0
                     and plan_hold.value is not None
                     and mpc_hold.value is not None
                 ):
-                    if faults.layer_fails("wbc"):
-                        injected["wbc"] += 1
-                        fallbacks["wbc"] += 1  # the held command stays applied
-                    else:
+                    step = before("wbc")
+                    if not step.skipped:
                         try:
-                            command = timed(
+                            step.output = timed(
                                 "wbc",
                                 lambda: self.wbc.step(
                                     state, plan_hold.value, mpc_hold.value, tick=tick, time=now
                                 ),
                             )
-                            wbc_hold.put(command, tick=tick)
+                            wbc_hold.put(step.output, tick=tick)
                         except SolverError:
                             fallbacks["wbc"] += 1
+                    after(step)
                 if tick % self.periods["sim"] == 0:
-                    command = wbc_hold.value or WbcCommand(tick=tick)
+                    step = before("sim", command=wbc_hold.value or WbcCommand(tick=tick))
+                    command = step.command
                     truth = timed("sim", lambda: self.sim.step(command, tick=tick, time=now))
-                    state = faults.measure(truth)
-                    recorder.record(truth, plan_hold.value, mpc_hold.value, command)
+                    step.output = step.state = step.measurement = truth
+                    after(step)
+                    state, holding = step.measurement, step.measurement_held
                     if truth.fallen:
                         fell = True
                         if stop_on_fall:
+                            for hook in hooks:
+                                hook.after_tick(tick=tick, time=now)
                             tick += 1
                             break
+                for hook in hooks:
+                    hook.after_tick(tick=tick, time=now)
                 if schedule.real_time:
                     lag = schedule.time_of(tick + 1) - (wall.perf_counter() - start)
                     if lag > 0:
@@ -310,12 +368,17 @@ class Stack:
                 tick = n_ticks
             if remote is not None:
                 collect_mpc(float("inf"))  # solves the serial run made (and recorded) too
-        except Exception as failure:  # a bug in a layer: report it, keep what was recorded
+        except Exception as failure:  # a bug in a layer or a hook: report it, keep what was recorded
             error = failure_report(failure)
         finally:
             if remote is not None:
                 remote.close()
             self.sim.close()
+        for hook in hooks:
+            try:
+                hook.after_run()
+            except Exception as failure:
+                error = error or failure_report(failure)
         sim_warnings = dict(self.sim.warning_counts())
         fallbacks["wbc"] += self.wbc.fallback_count  # failures the controller handled itself
         completed = error is None and not (fell and stop_on_fall) and tick == n_ticks
@@ -364,13 +427,14 @@ def build_layer(config: StackConfig, layer: str, *, rng: np.random.Generator | N
     return getattr(config, layer).build(layer_context(config, layer, rng))
 
 
-def build_stack(config: StackConfig) -> Stack:
+def build_stack(config: StackConfig, *, hooks: Sequence[StepHook] = ()) -> Stack:
     """Check ``config`` (:func:`~layered_locomotion.config.checks.check_config`) and
-    build every layer of it (imports the heavy implementations)."""
+    build every layer of it (imports the heavy implementations); ``hooks``:
+    step hooks of the stack (:meth:`Stack.add_hook`)."""
     check_config(config)
     rng = np.random.default_rng(config.schedule.seed)
     layers, rng_states = {}, {}
     for layer in LAYERS:  # in order, all from one generator
         rng_states[layer] = rng.bit_generator.state
         layers[layer] = build_layer(config, layer, rng=rng)
-    return Stack(config=config, rng_states=rng_states, **layers)
+    return Stack(config=config, rng_states=rng_states, hooks=hooks, **layers)

@@ -1,4 +1,5 @@
-"""Time-series logging of a run (one row per simulator measurement)."""
+"""Time-series logging of a run (one row per simulator measurement), a step
+hook (:mod:`~layered_locomotion.scheduler.hooks`): the last of every run."""
 
 from __future__ import annotations
 
@@ -7,10 +8,12 @@ from collections import defaultdict
 import numpy as np
 
 from layered_locomotion.messages import MpcSolution, PlannerOutput, RobotState, WbcCommand
+from layered_locomotion.scheduler.hooks import LayerStep, StepHook
 
 
-class Recorder:
-    """Collects one row per simulator measurement.
+class Recorder(StepHook):
+    """Collects one row per simulator measurement: the initial state and
+    the true state after each simulator step, with the command applied.
 
     Columns: ``time`` [s], ``com`` [m], ``com_velocity`` [m/s],
     ``angular_momentum`` [kg m^2/s], ``com_reference`` [m] and
@@ -38,6 +41,15 @@ class Recorder:
         self._ticks: list[int] = []
         self._contact_names: list[str] = []
         self._contact_columns: dict[str, tuple[list, list, list]] = {}  # contact -> its three columns
+
+    def after_reset(self, step: LayerStep) -> None:
+        assert step.state is not None
+        self.record(step.state, step.plan, step.mpc, None)
+
+    def after_layer(self, step: LayerStep) -> None:
+        if step.layer == "sim":
+            assert step.state is not None
+            self.record(step.state, step.plan, step.mpc, step.command)
 
     def record(
         self,
