@@ -1,33 +1,59 @@
-"""Plugin registry: layer implementations are found through entry points.
+"""Plugin registry: layer implementations, terrain kinds and robot-model
+sources are found through entry points.
 
-Each entry point in a group ``layered_locomotion.<layer>`` names a *light*
-pydantic config class (a :class:`~layered_locomotion.config.layer.LayerConfig`
-subclass whose ``kind`` is a ``Literal``). Importing it must not import heavy
-dependencies; the implementation is imported by ``config.build(context)`` only
-when a stack is built. Built-in layers are registered exactly like third-party
-ones, in this project's ``pyproject.toml``.
+Each entry point in a group ``layered_locomotion.<group>`` names a *light*
+pydantic config class whose ``kind`` is a ``Literal`` equal to the entry
+point's name, a subclass of the group's base class:
+
+* the layers (``planner``, ``mpc``, ``wbc``, ``sim``):
+  :class:`~layered_locomotion.config.layer.LayerConfig`;
+* ``terrain``: :class:`~layered_locomotion.config.scenario.TerrainConfig`
+  (``scenario.terrain``);
+* ``robot_source``: :class:`~layered_locomotion.robots.sources.RobotSourceConfig`
+  (the ``source`` of a robot description).
+
+Importing a config class must not import heavy dependencies; the
+implementation is imported by its ``build``/``locate`` only when used.
+Built-in kinds are registered exactly like third-party ones, in this
+project's ``pyproject.toml``.
 """
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Mapping
 from functools import lru_cache
 from importlib.metadata import EntryPoint, entry_points
-from typing import TYPE_CHECKING
+
+from pydantic import BaseModel
 
 from layered_locomotion.exceptions import PluginError
-
-if TYPE_CHECKING:
-    from layered_locomotion.config.layer import LayerConfig
 
 LAYERS: tuple[str, ...] = ("planner", "mpc", "wbc", "sim")
 """The layer slots of a stack, in the order they fire within a tick."""
 
+EXTENSIONS: tuple[str, ...] = ("terrain", "robot_source")
+"""The other plugin groups: terrain kinds and robot-model sources."""
+
+_BASE_CLASSES: dict[str, tuple[str, str]] = {
+    **{layer: ("layered_locomotion.config.layer", "LayerConfig") for layer in LAYERS},
+    "terrain": ("layered_locomotion.config.scenario", "TerrainConfig"),
+    "robot_source": ("layered_locomotion.robots.sources", "RobotSourceConfig"),
+}
+
 
 def group_name(layer: str) -> str:
-    """Entry-point group of a layer, e.g. ``layered_locomotion.mpc``."""
-    if layer not in LAYERS:
-        raise PluginError(f"unknown layer {layer!r}; layers are {', '.join(LAYERS)}")
+    """Entry-point group of a layer or extension, e.g. ``layered_locomotion.mpc``."""
+    if layer not in _BASE_CLASSES:
+        raise PluginError(f"unknown plugin group {layer!r}; groups are {', '.join(_BASE_CLASSES)}")
     return f"layered_locomotion.{layer}"
+
+
+def base_class(layer: str) -> type[BaseModel]:
+    """The class every config of ``layer``'s group subclasses."""
+    group_name(layer)
+    module, name = _BASE_CLASSES[layer]
+    return getattr(importlib.import_module(module), name)
 
 
 @lru_cache(maxsize=None)
@@ -45,14 +71,14 @@ def refresh() -> None:
 
 
 def installed_kinds(layer: str) -> list[str]:
-    """Sorted kinds installed for ``layer``."""
+    """Sorted kinds installed for ``layer`` (a layer or an extension group)."""
+    group_name(layer)
     return sorted(_entry_points(layer))
 
 
 @lru_cache(maxsize=None)
-def _config_class(layer: str, kind: str) -> type["LayerConfig"]:
-    from layered_locomotion.config.layer import LayerConfig
-
+def _config_class(layer: str, kind: str) -> type[BaseModel]:
+    base = base_class(layer)
     points = _entry_points(layer)
     if kind not in points:
         raise PluginError(
@@ -64,9 +90,9 @@ def _config_class(layer: str, kind: str) -> type["LayerConfig"]:
         raise PluginError(
             f"{layer} plugin {kind!r} ({points[kind].value}) failed to load: {error}"
         ) from error
-    if not (isinstance(loaded, type) and issubclass(loaded, LayerConfig)):
+    if not (isinstance(loaded, type) and issubclass(loaded, base)):
         raise PluginError(
-            f"{layer} plugin {kind!r} ({points[kind].value}) is not a LayerConfig subclass"
+            f"{layer} plugin {kind!r} ({points[kind].value}) is not a {base.__name__} subclass"
         )
     declared = loaded.model_fields["kind"].default
     if declared != kind:
@@ -76,8 +102,9 @@ def _config_class(layer: str, kind: str) -> type["LayerConfig"]:
     return loaded
 
 
-def config_class(layer: str, kind: str) -> type["LayerConfig"]:
-    """The config class registered for ``kind`` in ``layer``.
+def config_class(layer: str, kind: str) -> type[BaseModel]:
+    """The config class registered for ``kind`` in ``layer`` (a layer or an
+    extension group).
 
     Raises:
         PluginError: unknown kind (the message lists the installed kinds) or
@@ -85,3 +112,25 @@ def config_class(layer: str, kind: str) -> type["LayerConfig"]:
     """
     group_name(layer)
     return _config_class(layer, kind)
+
+
+def resolve_kind(layer: str, value: object) -> BaseModel:
+    """A config of ``layer``'s group from a mapping with a ``kind`` (or the
+    config itself): the pydantic ``before`` validator of fields that hold a
+    plugin's config.
+
+    Raises:
+        ValueError: not a mapping, no ``kind``, or an unknown kind (the
+            message lists the installed ones); pydantic reports it at the field.
+    """
+    if isinstance(value, base_class(layer)):
+        return value
+    if not isinstance(value, Mapping):
+        raise ValueError(f"expected a mapping with a 'kind', got {type(value).__name__}")
+    if "kind" not in value:
+        raise ValueError(f"missing 'kind'; installed kinds: {', '.join(installed_kinds(layer)) or '(none)'}")
+    try:
+        plugin_config = config_class(layer, str(value["kind"]))
+    except PluginError as error:
+        raise ValueError(str(error)) from None
+    return plugin_config.model_validate(dict(value))

@@ -1,13 +1,31 @@
-"""Disturbances applied by the simulation backend (unknown to the controllers)."""
+"""Disturbances applied by the simulation backend (unknown to the controllers).
+
+Terrain kinds are plugins (entry-point group ``layered_locomotion.terrain``,
+:mod:`~layered_locomotion.registry`): ``scenario.terrain`` is a mapping whose
+``kind`` names one, validated by its :class:`TerrainConfig` subclass.
+"""
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from abc import abstractmethod
+from typing import TYPE_CHECKING, Any, Literal
 
-from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt
+import numpy as np
+from pydantic import (
+    Field,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    SerializeAsAny,
+    field_validator,
+)
 
 from layered_locomotion.config.layer import StrictModel
 from layered_locomotion.config.robot import Vector3
+
+if TYPE_CHECKING:
+    from layered_locomotion.terrain import Terrain
 
 
 class PushConfig(StrictModel):
@@ -47,13 +65,43 @@ class PayloadConfig(StrictModel):
     size: PositiveFloat = 0.05
 
 
-class FlatTerrain(StrictModel):
+class TerrainConfig(StrictModel):
+    """Base class of a terrain kind's light config (no MuJoCo import).
+
+    Subclasses declare ``kind: Literal["name"] = "name"`` and their options,
+    and implement :meth:`build`, importing the geometry code inside it.
+    """
+
+    kind: str
+
+    @abstractmethod
+    def build(self, rng: np.random.Generator) -> "Terrain":
+        """The terrain's geometry (:class:`~layered_locomotion.terrain.Terrain`);
+        ``rng``: from :meth:`generator`, the only source of its randomness."""
+
+    def generator(self, rng: np.random.Generator) -> np.random.Generator:
+        """The generator :meth:`build` draws from, given the run's: the run's
+        own by default (a deterministic terrain draws nothing)."""
+        return rng
+
+    @property
+    def known_to_planner(self) -> bool:
+        """Whether planners may know the geometry (default True)."""
+        return True
+
+
+class FlatTerrain(TerrainConfig):
     """The robot model's floor plane only."""
 
     kind: Literal["flat"] = "flat"
 
+    def build(self, rng: np.random.Generator) -> "Terrain":
+        from layered_locomotion.terrain import BoxTerrain
 
-class PyramidStairsTerrain(StrictModel):
+        return BoxTerrain([])
+
+
+class PyramidStairsTerrain(TerrainConfig):
     """Square steps rising towards a flat top (a pyramid), centred at ``center``.
 
     Attributes:
@@ -71,8 +119,13 @@ class PyramidStairsTerrain(StrictModel):
     top_size: PositiveFloat = 1.0
     center: tuple[float, float] = (2.5, 0.0)
 
+    def build(self, rng: np.random.Generator) -> "Terrain":
+        from layered_locomotion.terrain import BoxTerrain, pyramid_stairs_boxes
 
-class RandomBoxesTerrain(StrictModel):
+        return BoxTerrain(pyramid_stairs_boxes(self))
+
+
+class RandomBoxesTerrain(TerrainConfig):
     """Boxes of random size and height scattered on the floor.
 
     Attributes:
@@ -92,8 +145,25 @@ class RandomBoxesTerrain(StrictModel):
     clear_radius: NonNegativeFloat = 0.6
     seed: int | None = None
 
+    def build(self, rng: np.random.Generator) -> "Terrain":
+        from layered_locomotion.terrain import BoxTerrain, random_boxes
 
-class SlopeTerrain(StrictModel):
+        return BoxTerrain(random_boxes(self, rng))
+
+    def generator(self, rng: np.random.Generator) -> np.random.Generator:
+        """One seeded by ``seed``, else by a draw from the run's generator."""
+        seed = self.seed
+        if seed is None:
+            seed = int(rng.integers(0, 2**31 - 1))
+        return np.random.default_rng(seed)
+
+    @property
+    def known_to_planner(self) -> bool:
+        """Only with a ``seed`` (else the boxes come from the run's generator)."""
+        return self.seed is not None
+
+
+class SlopeTerrain(TerrainConfig):
     """An inclined plane rising along +x from ``start_x``.
 
     Attributes:
@@ -109,10 +179,10 @@ class SlopeTerrain(StrictModel):
     length: PositiveFloat = 4.0
     width: PositiveFloat = 4.0
 
+    def build(self, rng: np.random.Generator) -> "Terrain":
+        from layered_locomotion.terrain import BoxTerrain, slope_boxes
 
-TerrainConfig = Annotated[
-    Union[FlatTerrain, PyramidStairsTerrain, RandomBoxesTerrain, SlopeTerrain], Field(discriminator="kind")
-]
+        return BoxTerrain(slope_boxes(self))
 
 
 class GroundConfig(StrictModel):
@@ -185,7 +255,8 @@ class ScenarioConfig(StrictModel):
         pushes: force pulses on bodies (the reduced simulator applies them to
             the CoM, so their ``body`` must be ``None`` there).
         payload: an unmodelled mass attached to the robot (full-body simulators).
-        terrain: the ground (full-body simulators).
+        terrain: the ground (full-body simulators): a mapping whose ``kind``
+            names an installed terrain kind.
         ground: ground properties (full-body simulators).
         faults: failures, latency and measurement corruption injected by the scheduler.
 
@@ -197,9 +268,16 @@ class ScenarioConfig(StrictModel):
     com_force_start_s: NonNegativeFloat = 0.0
     pushes: list[PushConfig] = Field(default_factory=list)
     payload: PayloadConfig | None = None
-    terrain: TerrainConfig = Field(default_factory=FlatTerrain)
+    terrain: SerializeAsAny[TerrainConfig] = Field(default_factory=FlatTerrain)
     ground: GroundConfig = Field(default_factory=GroundConfig)
     faults: FaultsConfig = Field(default_factory=FaultsConfig)
+
+    @field_validator("terrain", mode="before")
+    @classmethod
+    def _resolve_terrain(cls, value: Any) -> Any:
+        from layered_locomotion.registry import resolve_kind
+
+        return resolve_kind("terrain", value)
 
     def entries_set(self) -> list[str]:
         """The simulator-applied entries that differ from "nothing happens"."""

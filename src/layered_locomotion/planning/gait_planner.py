@@ -19,7 +19,7 @@ from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
 from layered_locomotion.planning.swing import SwingTrajectory
 from layered_locomotion.planning.velocity_reference import HeightProfile, VelocityCommandTrajectory
 from layered_locomotion.rotations import yaw_of, yaw_rotation
-from layered_locomotion.terrain import TerrainHeight, terrain_boxes, terrain_rng
+from layered_locomotion.terrain import TerrainHeight, planner_heights
 
 GAIT_OFFSETS = {"trot": TROT_OFFSETS}
 
@@ -33,12 +33,8 @@ def base_heading(state: RobotState) -> float:
 
 
 def planner_terrain(terrain) -> TerrainHeight:
-    """Ground heights a planner can know: those of deterministic or seeded
-    terrains (random terrain without a seed is unknown to the planner: flat)."""
-    if getattr(terrain, "seed", 0) is None:
-        return TerrainHeight([])
-    # Seeded or deterministic: the generator given here is never drawn from.
-    return TerrainHeight(terrain_boxes(terrain, terrain_rng(terrain, np.random.default_rng(0))))
+    """Ground heights a planner can know (:func:`~layered_locomotion.terrain.planner_heights`)."""
+    return planner_heights(terrain)
 
 
 MAX_SAG = 0.1

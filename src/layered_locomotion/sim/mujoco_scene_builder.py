@@ -16,7 +16,7 @@ import numpy as np
 
 from layered_locomotion.config.scenario import PayloadConfig, TerrainConfig
 from layered_locomotion.exceptions import ConfigError, ModelError
-from layered_locomotion.terrain import terrain_boxes
+from layered_locomotion.terrain import Box
 from layered_locomotion.robots import RobotModel
 
 TERRAIN_BODY = "terrain"
@@ -77,7 +77,8 @@ def add_payload(spec: mujoco.MjSpec, payload: PayloadConfig, *, carrier: str) ->
 # ---------------------------------------------------------------------- terrain
 
 
-def _terrain_body(spec: mujoco.MjSpec) -> mujoco.MjsBody:
+def terrain_body(spec: mujoco.MjSpec) -> mujoco.MjsBody:
+    """The static body ``terrain`` that holds the terrain's geoms (created on first use)."""
     body = spec.body(TERRAIN_BODY)
     return body if body is not None else spec.worldbody.add_body(name=TERRAIN_BODY)
 
@@ -96,11 +97,15 @@ def _add_box(body: mujoco.MjsBody, *, center, half_size, friction: float, pitch:
 
 
 def add_terrain(spec: mujoco.MjSpec, terrain: TerrainConfig, *, rng: np.random.Generator, friction: float) -> int:
-    """Add the terrain's boxes to ``spec`` (static body ``terrain``); return how many."""
-    boxes = terrain_boxes(terrain, rng)
+    """Add the terrain's geometry to ``spec`` (static body ``terrain``); return how many geoms."""
+    return terrain.build(rng).add_to_scene(spec, friction=friction)
+
+
+def add_boxes(spec: mujoco.MjSpec, boxes: list[Box], *, friction: float) -> int:
+    """Add terrain boxes to ``spec`` (static body ``terrain``); return how many."""
     if not boxes:
         return 0
-    body = _terrain_body(spec)
+    body = terrain_body(spec)
     for centre, half, pitch in boxes:
         _add_box(body, center=centre, half_size=half, friction=friction, pitch=pitch)
     return len(boxes)
