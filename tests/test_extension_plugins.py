@@ -171,3 +171,16 @@ def test_unknown_kinds_name_the_installed_ones(plugin_path):
 
     with pytest.raises(ModelError, match="model_library"):
         RobotDescription.from_dict({"name": "x", "source": {"kind": "library"}, "contacts": [{"name": "a", "frame": "b"}]})
+
+
+def test_cli_lists_the_outside_kinds(plugin_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "layered_locomotion.cli", "plugins", "--json"], capture_output=True,
+                         text=True, env={**os.environ, "PYTHONPATH": str(plugin_path)}, check=True)
+    listing = json.loads(out.stdout)
+    assert "platform" in listing["terrain"] and "model_library" in listing["robot_source"]
+    assert "mujoco" in listing["sim"]

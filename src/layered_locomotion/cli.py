@@ -34,14 +34,14 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_plugins(args: argparse.Namespace) -> int:
-    from layered_locomotion.registry import LAYERS, installed_kinds
+    from layered_locomotion.registry import EXTENSIONS, LAYERS, installed_kinds
 
-    listing = {layer: installed_kinds(layer) for layer in LAYERS}
+    listing = {group: installed_kinds(group) for group in (*LAYERS, *EXTENSIONS)}
     if args.json:
         print(json.dumps(listing))
     else:
-        for layer, kinds in listing.items():
-            print(f"{layer:8s} {', '.join(kinds) or '(none)'}")
+        for group, kinds in listing.items():
+            print(f"{group:12s} {', '.join(kinds) or '(none)'}")
     return 0
 
 
@@ -212,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     validate.set_defaults(handler=_cmd_validate)
 
-    plugins = commands.add_parser("plugins", help="list the installed plugin kinds per layer")
+    plugins = commands.add_parser("plugins", help="list the installed plugin kinds per group (layers, terrain, robot_source)")
     plugins.add_argument("--json", action="store_true")
     plugins.set_defaults(handler=_cmd_plugins)
 
