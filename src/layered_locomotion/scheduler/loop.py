@@ -194,6 +194,10 @@ class Stack:
         """Run the whole schedule and return the result; never raises for a
         solver failure or a fall (they are reported in the result).
 
+        ``recorder``: the hook that fills ``RunResult.log`` (default: a new
+        :class:`~layered_locomotion.scheduler.recorder.Recorder`). The stack's
+        hooks are the same objects in every run.
+
         BLAS runs single-threaded for the run: a multi-threaded BLAS sums in
         an order that depends on its thread count, and the results must not
         depend on the cores a run gets (a parallel layer's worker has one).
