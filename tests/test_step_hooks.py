@@ -189,3 +189,41 @@ def test_a_user_disturbance_hook_pushes_the_simulated_robot():
     impulse = mass * (pushed.log["com_velocity"][-1] - plain.log["com_velocity"][-1])
     assert impulse == pytest.approx([1.0, 0.0, 0.0], abs=1e-9)
     assert pushed.log["com"][-1, 0] - plain.log["com"][-1, 0] > 1e-3
+
+
+class BasePush(StepHook):
+    """A user disturbance on the MuJoCo simulator: ``force`` [N] on the base
+    through MuJoCo's ``xfrc_applied`` on ``[start_s, stop_s)`` (the hook is given
+    the simulator, as a dm_control hook is given the physics)."""
+
+    def __init__(self, sim, force, *, start_s: float, stop_s: float) -> None:
+        self.sim, self.force, self.start_s, self.stop_s = sim, np.asarray(force, float), start_s, stop_s
+
+    def before_layer(self, step: LayerStep) -> None:
+        if step.layer == "sim":
+            on = self.start_s - 1e-9 <= step.time < self.stop_s - 1e-9
+            self.sim.data.xfrc_applied[self.sim.root_body, :3] = self.force if on else 0.0
+
+
+@pytest.mark.usefixtures("repo_cwd")
+def test_a_user_disturbance_hook_pushes_the_mujoco_robot_in_flight():
+    from layered_locomotion.testing.stacks import standing_stack_dict
+
+    data = standing_stack_dict()
+    data["schedule"]["duration_s"] = 0.3
+    data["sim"] = {"kind": "mujoco", "initial_base_position": [0.0, 0.0, 3.0]}
+    stack_config = StackConfig.model_validate(data)
+
+    def run(push: bool):
+        log = EventLog()
+        sim = build_layer(stack_config, "sim")
+        hooks = [BasePush(sim, [0.0, 50.0, 0.0], start_s=0.05, stop_s=0.15)] if push else []
+        stack = Stack(config=stack_config, planner=FakePlanner(log), mpc=FakeMpc(log), wbc=FakeWbc(log), sim=sim,
+                      hooks=hooks)
+        return stack.run(), sim.robot.mass
+
+    (plain, mass), (pushed, _) = run(False), run(True)
+    assert plain.success and pushed.success
+    # In the air the only horizontal force is the push: Δp = F Δt.
+    impulse = mass * (pushed.log["com_velocity"][-1] - plain.log["com_velocity"][-1])
+    assert impulse == pytest.approx([0.0, 50.0 * 0.1, 0.0], abs=1e-3)
