@@ -41,7 +41,7 @@ mpc:
     force_rate: [1.0, 1.0, 1.0]
 wbc:
   kind: whole_body_qp
-  weights:
-    posture: 0.001   # a stiff posture task fights the legs' motion while walking
+  tasks:
+    posture: {weight: 0.001}   # a stiff posture task fights the legs' motion while walking
 sim:
   kind: mujoco

@@ -12,10 +12,11 @@ import bisect
 import copyreg
 import functools
 import math
+from abc import ABC, abstractmethod
 from fractions import Fraction
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -259,15 +260,73 @@ class CentroidalReference:
             object.__setattr__(self, name, _frozen_array(getattr(self, name), shape=(n, 3)))
 
 
-class ComTrajectory:
-    """A CoM reference that can be sampled at any time (planner output).
+class ComTrajectory(ABC):
+    """A CoM reference that can be sampled at any time (planner output), with
+    the base heading, yaw rate and pitch the plan asks for.
 
-    Subclasses implement :meth:`sample`. Times outside the planned span are
-    clamped to its ends (zero velocity and acceleration beyond them).
+    Subclasses implement :meth:`sample`; those that plan a heading override
+    :meth:`heading_at` (and, when they know it in closed form,
+    :meth:`yaw_rate_at`), those that plan a base pitch :meth:`pitch_at`.
+    Times outside the planned span are clamped to its ends (zero velocity and
+    acceleration beyond them).
     """
 
+    YAW_RATE_STEP = 1e-3
+    """Half-width [s] of the central difference :meth:`yaw_rate_at` takes by default."""
+
+    @abstractmethod
     def sample(self, times: Sequence[float] | np.ndarray) -> CentroidalReference:
-        raise NotImplementedError
+        """The reference at ``times`` [s]."""
+
+    def heading_at(self, time: float) -> float | None:
+        """Planned base heading (yaw) at ``time`` [rad], or ``None`` when the
+        trajectory plans none: a controller then holds the heading the robot
+        started with."""
+        return None
+
+    def yaw_rate_at(self, time: float) -> float:
+        """Planned yaw rate at ``time`` [rad/s]: the central difference of
+        :meth:`heading_at` over ± :attr:`YAW_RATE_STEP`; 0 without a heading."""
+        if self.heading_at(time) is None:
+            return 0.0
+        step = self.YAW_RATE_STEP
+        return (float(self.heading_at(time + step)) - float(self.heading_at(time - step))) / (2 * step)
+
+    def pitch_at(self, time: float) -> float:
+        """Planned base pitch at ``time`` [rad] (positive: nose down, about the
+        heading's lateral axis); 0: level."""
+        return 0.0
+
+
+class SwingSample(NamedTuple):
+    """A foot's reference at one time (world frame).
+
+    Attributes:
+        position: [m], (3,). velocity: [m/s], (3,). acceleration: [m/s²], (3,).
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+class FootTrajectory(ABC):
+    """The path of one swinging contact from lift-off to touchdown (planner output).
+
+    Attributes:
+        start_time, end_time: lift-off and touchdown times [s].
+    """
+
+    start_time: float
+    end_time: float
+
+    @abstractmethod
+    def sample(self, time: float) -> SwingSample:
+        """Position, velocity and acceleration at ``time`` [s]."""
+
+    def __call__(self, time: float) -> SwingSample:
+        """Same as :meth:`sample`."""
+        return self.sample(time)
 
 
 @dataclass(frozen=True)
@@ -277,15 +336,30 @@ class PlannerOutput:
     Attributes:
         tick: tick at which it was produced.
         contact_plan: the contact sequence with nominal footholds.
-        com_trajectory: the CoM reference (position, velocity, acceleration).
-        swing_trajectories: optional contact name -> callable t -> (pos, vel, acc)
-            used by whole-body controllers; ``None`` when not planned.
+        com_trajectory: the CoM reference (position, velocity, acceleration)
+            and the base heading, yaw rate and pitch.
+        swing_trajectories: contact name -> :class:`FootTrajectory` of each
+            contact swinging at ``tick``; empty when the planner plans none
+            (whole-body controllers then give swinging feet no target).
     """
 
     tick: int
     contact_plan: ContactPlan
     com_trajectory: ComTrajectory
-    swing_trajectories: Mapping[str, object] | None = None
+    swing_trajectories: Mapping[str, FootTrajectory] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.com_trajectory, ComTrajectory):
+            raise InfeasibleRequestError(
+                f"com_trajectory is a {type(self.com_trajectory).__name__}, not a ComTrajectory"
+            )
+        swings = dict(self.swing_trajectories)
+        for name, swing in swings.items():
+            if not isinstance(swing, FootTrajectory):
+                raise InfeasibleRequestError(
+                    f"swing trajectory of contact {name!r} is a {type(swing).__name__}, not a FootTrajectory"
+                )
+        object.__setattr__(self, "swing_trajectories", MappingProxyType(swings))
 
 
 # --------------------------------------------------------------------------- MPC

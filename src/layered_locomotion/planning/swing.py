@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
+from layered_locomotion.messages import FootTrajectory, SwingSample
 
-class SwingSample(NamedTuple):
-    position: np.ndarray  # [m]
-    velocity: np.ndarray  # [m/s]
-    acceleration: np.ndarray  # [m/s^2]
+__all__ = ["SwingSample", "SwingTrajectory"]
 
 
 def _blend(s: float) -> tuple[float, float, float]:
@@ -40,7 +36,7 @@ def _evaluate(c: np.ndarray, tau: float) -> tuple[float, float, float]:
     return position, velocity, acceleration
 
 
-class SwingTrajectory:
+class SwingTrajectory(FootTrajectory):
     """Foot path from lift-off to touchdown (swing duration ``T``).
 
     Vertical: up to ``top`` during the first ``rise_fraction`` of the swing,
@@ -106,7 +102,7 @@ class SwingTrajectory:
         self._rise = _hermite(self._rise_time, self.start[2], lift_velocity, self.top, 0.0)
         self._fall = _hermite(self._fall_time, self.top, 0.0, self.end[2], -touchdown_velocity)
 
-    def __call__(self, time: float) -> SwingSample:
+    def sample(self, time: float) -> SwingSample:
         duration = self.end_time - self.start_time
         value, first, second = _blend((time - self.start_time - self._move_start) / self._move_time)
         delta = self.end - self.start

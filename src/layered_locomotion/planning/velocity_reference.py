@@ -109,7 +109,8 @@ class VelocityCommandTrajectory(ComTrajectory):
         self.pitch = pitch
 
     def heading_at(self, time: float) -> float:
-        """Commanded heading ψ at ``time`` [rad] (ψ0 before ``start_time``)."""
+        """Commanded heading ψ at ``time`` [rad] (ψ0 before ``start_time``): the
+        base heading the plan asks for."""
         return self.heading + self.yaw_rate * max(time - self.start_time, 0.0)
 
     def pitch_at(self, time: float) -> float:

@@ -1,68 +1,184 @@
-"""Config of the whole-body QP controller (light: imports no Pinocchio/ProxSuite)."""
+"""Config of the whole-body QP controller (light: imports no Pinocchio/ProxSuite).
+
+Each least-squares task has a config class here that builds its task
+(:mod:`.qp_tasks`); ``tasks`` lists them by name, ``null`` drops one.
+"""
 
 from __future__ import annotations
 
-from typing import Literal
+from abc import abstractmethod
+from typing import TYPE_CHECKING, Any, Literal
 
-from pydantic import Field, NonNegativeFloat, PositiveFloat, PositiveInt, model_validator
+import numpy as np
+from pydantic import Field, NonNegativeFloat, PositiveFloat, PositiveInt, field_validator, model_validator
 
 from layered_locomotion.config.layer import BuildContext, LayerConfig, StrictModel
 
+if TYPE_CHECKING:
+    from layered_locomotion.wbc.qp_tasks import Task
 
-class WbcWeights(StrictModel):
-    """Weights of the QP's least-squares tasks (each on its residual squared).
+PROXSUITE = "proxsuite"
+"""``qp_solver`` of the persistent, warm-started ProxQP path (the default)."""
+
+
+class TaskConfig(StrictModel):
+    """Config of one task; :meth:`build` makes the task (importing it lazily)."""
+
+    @abstractmethod
+    def build(self, *, mass: float, nominal_joint_positions: np.ndarray) -> "Task":
+        """The task. ``mass``: robot mass [kg]; ``nominal_joint_positions``:
+        the nominal posture in Pinocchio joint coordinates [rad]."""
+
+
+class ContactForceTaskConfig(TaskConfig):
+    """The MPC's corner forces (see ``ContactForceTask``).
 
     Attributes:
-        force_normal: MPC contact forces along the contact normal, per corner [1/N²].
-        force_tangential: MPC contact forces along the tangents (0: only their
-            sum is followed, through the momentum task; see ``ContactForceTask``).
-        force_tangential_regularization: tangential forces towards zero.
-        momentum_linear: centroidal linear momentum rate (CoM tracking) [s²/(kg m)²].
-        momentum_angular: centroidal angular momentum rate.
-        base_orientation: base angular acceleration [s⁴/rad²].
-        swing: swing-foot linear acceleration [s⁴/m²].
-        posture: joint accelerations towards the nominal posture [s⁴/rad²].
-        regularization: on all accelerations and forces (keeps the Hessian definite).
+        normal_weight: along the contact normal, per corner [1/N²].
+        tangential_weight: along the tangents (0: only their sum is followed,
+            through the momentum task) [1/N²].
+        tangential_regularization: tangential forces towards zero [1/N²].
     """
 
-    force_normal: NonNegativeFloat = 1e-3
-    force_tangential: NonNegativeFloat = 0.0
-    force_tangential_regularization: NonNegativeFloat = 1e-4
-    momentum_linear: NonNegativeFloat = 1e-2
-    momentum_angular: NonNegativeFloat = 1e-2
-    base_orientation: NonNegativeFloat = 10.0
-    swing: NonNegativeFloat = 10.0
-    posture: NonNegativeFloat = 1e-1
-    regularization: PositiveFloat = 1e-6
+    normal_weight: NonNegativeFloat = 1e-3
+    tangential_weight: NonNegativeFloat = 0.0
+    tangential_regularization: NonNegativeFloat = 1e-4
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc.qp_tasks import ContactForceTask
+
+        return ContactForceTask(
+            normal_weight=self.normal_weight,
+            tangential_weight=self.tangential_weight,
+            tangential_regularization=self.tangential_regularization,
+        )
 
 
-class WbcGains(StrictModel):
-    """Feedback gains of the tasks (desired acceleration = ff + Kp e + Kd ė).
+class MomentumTaskConfig(TaskConfig):
+    """Centroidal momentum rate towards the MPC's prediction (see ``MomentumTask``).
 
     Attributes:
-        com_kp, com_kd: CoM position [1/s²] and velocity [1/s].
+        linear_weight: linear rows (CoM tracking) [s²/(kg m)²].
+        angular_weight: angular rows [s²/(kg m²)²].
+        com_kp, com_kd: CoM position [1/s²] and velocity [1/s] gains.
         angular_momentum_kd: damping of the angular momentum [1/s].
-        base_kp, base_kd: base orientation [1/s²], [1/s].
-        contact_kp, contact_kd: stance contact stabilisation [1/s²], [1/s].
-        swing_kp, swing_kd: swing-foot tracking [1/s²], [1/s].
-        posture_kp, posture_kd: joint posture [1/s²], [1/s].
     """
 
+    linear_weight: NonNegativeFloat = 1e-2
+    angular_weight: NonNegativeFloat = 1e-2
     com_kp: NonNegativeFloat = 50.0
     com_kd: NonNegativeFloat = 14.0
     angular_momentum_kd: NonNegativeFloat = 10.0
-    base_kp: NonNegativeFloat = 100.0
-    base_kd: NonNegativeFloat = 20.0
-    contact_kp: NonNegativeFloat = 0.0
-    contact_kd: NonNegativeFloat = 20.0
-    swing_kp: NonNegativeFloat = 400.0
-    swing_kd: NonNegativeFloat = 40.0
-    posture_kp: NonNegativeFloat = 50.0
-    posture_kd: NonNegativeFloat = 14.0
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc.qp_tasks import MomentumTask
+
+        return MomentumTask(
+            mass=mass,
+            linear_weight=self.linear_weight,
+            angular_weight=self.angular_weight,
+            kp=self.com_kp,
+            kd=self.com_kd,
+            angular_kd=self.angular_momentum_kd,
+        )
+
+
+class BaseOrientationTaskConfig(TaskConfig):
+    """Base orientation at the plan's heading, yaw rate and pitch.
+
+    Attributes:
+        weight: [s⁴/rad²]. kp: [1/s²]. kd: [1/s].
+    """
+
+    weight: NonNegativeFloat = 10.0
+    kp: NonNegativeFloat = 100.0
+    kd: NonNegativeFloat = 20.0
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc.qp_tasks import BaseOrientationTask
+
+        return BaseOrientationTask(weight=self.weight, kp=self.kp, kd=self.kd)
+
+
+class SwingFootTaskConfig(TaskConfig):
+    """Swinging feet along the plan's swing trajectories.
+
+    Attributes:
+        weight: [s⁴/m²]. kp: [1/s²]. kd: [1/s].
+    """
+
+    weight: NonNegativeFloat = 10.0
+    kp: NonNegativeFloat = 400.0
+    kd: NonNegativeFloat = 40.0
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc.qp_tasks import SwingFootTask
+
+        return SwingFootTask(weight=self.weight, kp=self.kp, kd=self.kd)
+
+
+class PostureTaskConfig(TaskConfig):
+    """Joint accelerations towards the robot's nominal posture.
+
+    Attributes:
+        weight: [s⁴/rad²]. kp: [1/s²]. kd: [1/s].
+    """
+
+    weight: NonNegativeFloat = 1e-1
+    kp: NonNegativeFloat = 50.0
+    kd: NonNegativeFloat = 14.0
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc.qp_tasks import PostureTask
+
+        return PostureTask(weight=self.weight, kp=self.kp, kd=self.kd, nominal=nominal_joint_positions)
+
+
+class RegularizationTaskConfig(TaskConfig):
+    """``weight ‖x‖²`` on all accelerations and forces: keeps the Hessian definite.
+
+    Attributes:
+        weight: [1] (per unit of each variable squared).
+    """
+
+    weight: PositiveFloat = 1e-6
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc.qp_tasks import RegularizationTask
+
+        return RegularizationTask(weight=self.weight)
+
+
+class WbcTasks(StrictModel):
+    """The QP's least-squares tasks, by name; ``null`` drops a task (the
+    regularisation stays: the QP needs a definite Hessian). Stacked in the
+    order of the fields."""
+
+    contact_force: ContactForceTaskConfig | None = Field(default_factory=ContactForceTaskConfig)
+    momentum: MomentumTaskConfig | None = Field(default_factory=MomentumTaskConfig)
+    base_orientation: BaseOrientationTaskConfig | None = Field(default_factory=BaseOrientationTaskConfig)
+    swing_foot: SwingFootTaskConfig | None = Field(default_factory=SwingFootTaskConfig)
+    posture: PostureTaskConfig | None = Field(default_factory=PostureTaskConfig)
+    regularization: RegularizationTaskConfig = Field(default_factory=RegularizationTaskConfig)
+
+    def enabled(self) -> dict[str, TaskConfig]:
+        """Name -> config of the tasks in use, in stacking order."""
+        return {name: getattr(self, name) for name in type(self).model_fields if getattr(self, name) is not None}
+
+
+class HeldContactGains(StrictModel):
+    """Gains of the stance contacts' hard constraint ``J v̇ + J̇ v = −Kd ẋ − Kp e``.
+
+    Attributes:
+        kp: pose error to the planned placement [1/s²]. kd: contact velocity [1/s].
+    """
+
+    kp: NonNegativeFloat = 0.0
+    kd: NonNegativeFloat = 20.0
 
 
 class WholeBodyQpConfig(LayerConfig):
-    """Task-space inverse dynamics on a ``robot: {kind: model}`` (Pinocchio + ProxSuite).
+    """Task-space inverse dynamics on a ``robot: {kind: model}`` (Pinocchio + a QP solver).
 
     Decision variables: joint accelerations ``v̇`` (Pinocchio convention) and the
     world-frame force at each corner of each stance contact. Hard constraints:
@@ -71,7 +187,8 @@ class WholeBodyQpConfig(LayerConfig):
     the actuated rows of the dynamics.
 
     Attributes:
-        weights, gains: see :class:`WbcWeights`, :class:`WbcGains`.
+        tasks: see :class:`WbcTasks`.
+        held_contacts: see :class:`HeldContactGains`.
         friction_scale: the pyramid uses ``friction_scale * μ`` (``1/√2`` makes
             the pyramid inscribed in the true cone).
         min_normal_force, max_normal_force: bounds on each corner's normal force [N].
@@ -79,20 +196,54 @@ class WholeBodyQpConfig(LayerConfig):
         joint_references: also send joint position/velocity references (the
             state predicted half a WBC period ahead with the QP accelerations) for
             the simulator's joint PD.
-        max_iterations: ProxQP iteration limit.
-        eps_abs: ProxQP absolute tolerance.
+        qp_solver: ``proxsuite`` (default: one persistent, warm-started ProxQP
+            per stance set) or the name of any solver ``qpsolvers`` has
+            installed (``qpsolvers.available_solvers``), called through
+            ``qpsolvers.solve_problem`` each tick.
+        qp_solver_options: keyword arguments passed to that qpsolvers solver
+            (its own option names, e.g. ``eps_abs``); not used with ``proxsuite``.
+        max_iterations: ProxQP iteration limit (``proxsuite``).
+        eps_abs: ProxQP absolute tolerance (``proxsuite``).
     """
 
     kind: Literal["whole_body_qp"] = "whole_body_qp"
-    weights: WbcWeights = Field(default_factory=WbcWeights)
-    gains: WbcGains = Field(default_factory=WbcGains)
+    tasks: WbcTasks = Field(default_factory=WbcTasks)
+    held_contacts: HeldContactGains = Field(default_factory=HeldContactGains)
     friction_scale: PositiveFloat = 0.7
     min_normal_force: NonNegativeFloat = 0.0
     max_normal_force: PositiveFloat = 2000.0
     torque_limit_scale: PositiveFloat = 1.0
     joint_references: bool = True
+    qp_solver: str = PROXSUITE
+    qp_solver_options: dict[str, float | int | bool | str] = Field(default_factory=dict)
     max_iterations: PositiveInt = 1000
     eps_abs: PositiveFloat = 1e-6
+
+    @model_validator(mode="before")
+    @classmethod
+    def _tasks_hold_weights_and_gains(cls, data: Any) -> Any:
+        if isinstance(data, dict) and ("weights" in data or "gains" in data):
+            raise ValueError(
+                "whole_body_qp has no `weights` or `gains`: each task's weight and gains sit under "
+                "`tasks.<task>` (e.g. tasks.posture.weight, tasks.momentum.com_kp), the stance "
+                "contacts' gains under `held_contacts`"
+            )
+        return data
+
+    @field_validator("qp_solver")
+    @classmethod
+    def _known_solver(cls, name: str) -> str:
+        if name == PROXSUITE:
+            return name  # no import: reading a default config stays light
+        from layered_locomotion.wbc.qp_backends import installed_qpsolvers
+
+        installed = installed_qpsolvers()
+        if name not in installed:
+            raise ValueError(
+                f"QP solver {name!r} is not {PROXSUITE!r} nor a solver qpsolvers has installed; "
+                f"available: {', '.join([PROXSUITE, *installed])}"
+            )
+        return name
 
     @model_validator(mode="after")
     def _check_bounds(self) -> "WholeBodyQpConfig":

@@ -1,4 +1,4 @@
-"""Whole-body QP controller: task-space inverse dynamics with ProxSuite.
+"""Whole-body QP controller: task-space inverse dynamics (ProxSuite by default).
 
 Variables ``x = [v̇, f]``: accelerations (Pinocchio ``v`` convention) and the
 world-frame force at every corner of every stance contact. Hard constraints:
@@ -10,16 +10,18 @@ world-frame force at every corner of every stance contact. Hard constraints:
   ``f_min ≤ f_n ≤ f_max`` (normal and tangents of the planned contact frame);
 * torque limits on ``τ = M_j v̇ + h_j − Σ J_kᵀ[j] f_k``.
 
-Tasks (weighted least squares, :mod:`.qp_tasks`): the MPC's corner forces of
-the knot in effect, centroidal momentum rate towards the MPC's predicted CoM,
-velocity and angular momentum, base orientation (upright, at the plan's
-heading and yaw rate when its CoM trajectory has one — see
-:func:`heading_reference` — else at the initial heading), swing-foot
-trajectories from the plan, nominal posture.
+Tasks (weighted least squares, :mod:`.qp_tasks`, the list set by
+``wbc.tasks``): the MPC's corner forces of the knot in effect, centroidal
+momentum rate towards the MPC's predicted CoM, velocity and angular momentum,
+base orientation (upright at the plan's heading, yaw rate and pitch —
+``ComTrajectory.heading_at``, ``yaw_rate_at``, ``pitch_at`` — or at the
+initial heading when the trajectory plans none), swing-foot trajectories from
+the plan, nominal posture, regularisation.
 
-One persistent ``proxsuite.proxqp.dense.QP`` per stance set (its size depends
-on it) is warm-started from its previous solution and updated with
-``update_preconditioner=False``.
+The QP solver (:mod:`.qp_backends`, ``wbc.qp_solver``): by default one
+persistent ``proxsuite.proxqp.dense.QP`` per stance set (its size depends on
+it), warm-started from its previous solution and updated with
+``update_preconditioner=False``; or any solver qpsolvers has installed.
 
 Speed (the step runs at the WBC rate, and at these sizes numpy's per-call
 overhead, not arithmetic, is the cost): each stance set keeps a
@@ -28,8 +30,9 @@ for its rows and columns, and the parts that change only with the planned
 contact frames (friction rows, force/posture/regularisation Hessians); see
 :mod:`.qp_tasks` for the cost assembly and :mod:`.qp_model` for the terms.
 
-Fallback (counted in :attr:`WholeBodyQp.fallback_count`): when the QP does not
-report ``PROXQP_SOLVED`` (or fails), the command is the last successful torques
+Fallback (counted in :attr:`WholeBodyQp.fallback_count`): when the solver finds
+no solution (ProxQP does not report ``PROXQP_SOLVED``, a qpsolvers solver
+reports none) or raises, the command is the last successful torques
 (on the first tick: the joint rows of the generalised gravity ``g(q)``) with
 joint references at the nominal posture and zero velocity, so the simulator's
 joint PD holds the robot in its nominal posture.
@@ -47,57 +50,32 @@ from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import ModelRobot
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.wbc import WholeBodyController
-from layered_locomotion.messages import GRAVITY, ContactPhase, MpcSolution, PlannerOutput, RobotState, WbcCommand
+from layered_locomotion.messages import ContactPhase, MpcSolution, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.rotations import yaw_only, yaw_rotation
+from layered_locomotion.wbc.qp_backends import QpProblem, qp_backend
 from layered_locomotion.wbc.qp_config import WholeBodyQpConfig
 from layered_locomotion.wbc.qp_model import RobotTerms, RobotTermsBuilder
 from layered_locomotion.wbc.qp_tasks import (
     AccelerationTask,
-    BaseOrientationTask,
-    ContactForceTask,
     FixedHessianTask,
-    MomentumTask,
-    PostureTask,
-    RegularizationTask,
-    SwingFootTask,
+    Task,
+    TaskReferences,
     VariableLayout,
     stacked_acceleration_rows,
 )
-from layered_locomotion.wbc import portable_proxsuite
-
-proxsuite = portable_proxsuite.load()  # bit-identical results between processes (see that module)
 
 _UNLIMITED_TORQUE = 1e4  # [N m] stands for "no limit": finite, moderate bounds keep ProxQP well scaled
-_SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
-def heading_reference(plan: PlannerOutput, time: float) -> tuple[float, float] | None:
-    """The plan's heading [rad] and yaw rate [rad/s] at ``time``, or ``None``.
-
-    A planner gives a heading by a CoM trajectory with ``heading_at(t)`` [rad]
-    (e.g. the gait planner's velocity-command trajectory, whose heading turns
-    at the commanded yaw rate) and optionally ``yaw_rate_at(t)`` [rad/s]; without
-    the latter the rate is the central difference of ``heading_at`` over ±1 ms.
-    """
-    trajectory = getattr(plan, "com_trajectory", None)  # (a test's partial plan may have none)
-    heading_at = getattr(trajectory, "heading_at", None)
-    if heading_at is None:
+def base_orientation_reference(plan: PlannerOutput, time: float) -> tuple[np.ndarray, float] | None:
+    """The base orientation ``R_z(heading) R_y(pitch)`` and yaw rate [rad/s] the
+    plan's CoM trajectory asks for at ``time`` [s], or ``None`` when it plans
+    no heading."""
+    trajectory = plan.com_trajectory
+    heading = trajectory.heading_at(time)
+    if heading is None:
         return None
-    yaw_rate_at = getattr(trajectory, "yaw_rate_at", None)
-    if yaw_rate_at is not None:
-        rate = float(yaw_rate_at(time))
-    else:
-        step = 1e-3
-        rate = (float(heading_at(time + step)) - float(heading_at(time - step))) / (2 * step)
-    return float(heading_at(time)), rate
-
-
-def pitch_reference(plan: PlannerOutput, time: float) -> float:
-    """The plan's base pitch [rad] at ``time`` (positive: nose down, about the
-    heading's lateral axis): ``plan.com_trajectory.pitch_at(t)`` if it has one
-    (the gait planner's, following the ground's slope on stairs), else 0."""
-    pitch_at = getattr(getattr(plan, "com_trajectory", None), "pitch_at", None)
-    return 0.0 if pitch_at is None else float(pitch_at(time))
+    return _pitched(float(heading), float(trajectory.pitch_at(time))), float(trajectory.yaw_rate_at(time))
 
 
 def _pitched(yaw: float, pitch: float) -> np.ndarray:
@@ -107,87 +85,6 @@ def _pitched(yaw: float, pitch: float) -> np.ndarray:
         c, s = math.cos(pitch), math.sin(pitch)
         rotation = rotation @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
     return rotation
-
-
-class QpProblem:
-    """The constraint and cost matrices of one solve (Pinocchio units).
-
-    Rows: equalities = 6 floating-base rows, then the held rows of each stance
-    contact; inequalities = 5 per stance corner (4 pyramid facets, the normal
-    force), then one per joint torque.
-    """
-
-    def __init__(self, layout: VariableLayout, n_eq: int, n_in: int) -> None:
-        self.layout = layout
-        self.hessian = np.zeros((layout.size, layout.size))
-        self.gradient = np.zeros(layout.size)
-        self.eq_matrix = np.zeros((n_eq, layout.size))
-        self.eq_vector = np.zeros(n_eq)
-        self.in_matrix = np.zeros((n_in, layout.size))
-        self.in_lower = np.zeros(n_in)
-        self.in_upper = np.zeros(n_in)
-
-
-class PersistentQp:
-    """A ProxQP dense solver kept across calls for problems of one size."""
-
-    def __init__(self, n: int, n_eq: int, n_in: int, *, max_iterations: int, eps_abs: float) -> None:
-        self.qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
-        self.qp.settings.eps_abs = eps_abs
-        self.qp.settings.max_iter = max_iterations
-        self.qp.settings.verbose = False
-        self.initialized = False
-        self._status_names: dict[object, str] = {}
-        self._guess = None  # the initial_guess setting last given (a setter call per tick costs)
-
-    def solve(self, problem: QpProblem) -> tuple[np.ndarray | None, str, int]:
-        """``(x, status, iterations)``; ``x`` is ``None`` unless solved.
-
-        A warm-started update keeps the old preconditioner; when the problem has
-        changed enough for that solve to fail (ProxQP then sometimes reports a
-        spurious primal infeasibility), it is solved once more from scratch with
-        a fresh preconditioner before reporting a failure.
-        """
-        args = (
-            problem.hessian,
-            problem.gradient,
-            problem.eq_matrix,
-            problem.eq_vector,
-            problem.in_matrix,
-            problem.in_lower,
-            problem.in_upper,
-        )
-        iterations = 0
-        if self.initialized:
-            self._set_guess(proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT)
-            self.qp.update(*args, update_preconditioner=False)
-            x, status, iterations = self._run()
-            if x is not None:
-                return x, status, iterations
-        self._set_guess(proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
-        self.qp.init(*args)
-        x, status, more = self._run()
-        self.initialized = x is not None  # never warm-start from a failed iterate
-        return x, status, iterations + more
-
-    def _set_guess(self, guess) -> None:
-        if guess != self._guess:
-            self.qp.settings.initial_guess = self._guess = guess
-
-    def _run(self) -> tuple[np.ndarray | None, str, int]:
-        self.qp.solve()
-        info = self.qp.results.info
-        status = self._status_name(info.status)
-        x = np.array(self.qp.results.x)
-        if info.status != _SOLVED or not np.isfinite(x).all():
-            return None, status, int(info.iter)
-        return x, status, int(info.iter)
-
-    def _status_name(self, status) -> str:
-        name = self._status_names.get(status)
-        if name is None:  # str() of a pybind enum is slow: once per status
-            name = self._status_names[status] = str(status).split(".")[-1]
-        return name
 
 
 def _as_slice_if_contiguous(indices: list[int]) -> slice | np.ndarray:
@@ -201,7 +98,7 @@ class StanceQp:
     """The QP of one stance set, kept across ticks (see the module doc).
 
     Attributes:
-        layout: variable layout; problem: preallocated matrices; solver: its ProxQP.
+        layout: variable layout; problem: preallocated matrices; solver: its backend.
         contact_ids: robot indices of the stance contacts (rows of the stacked
             contact terms); flat: positions in ``stance`` of the contacts held on
             6 rows (several corners).
@@ -211,8 +108,10 @@ class StanceQp:
             position in ``stance``) and the frame axis (0-5) it holds; held_ids:
             that contact's robot index.
         torque_rows: the inequality rows of the joint torques.
-        fixed_hessian: Hessian of the :class:`FixedHessianTask` s for ``rotations``
-            (n_stance, 3, 3), the planned contact frames (of ``phases``) it was built for.
+        rotations: planned contact frames of the stance contacts (of ``phases``),
+            (n_stance, 3, 3); corner_rotations: the same per corner (a new array
+            only when the frames change).
+        fixed_hessian: Hessian of the :class:`FixedHessianTask` s for those frames.
     """
 
     def __init__(self, layout: VariableLayout, terms_builder: RobotTermsBuilder, config: WholeBodyQpConfig, mu: float) -> None:
@@ -231,7 +130,7 @@ class StanceQp:
         corners = int(counts.sum())
         joints = layout.nv - 6
         self.torque_rows = slice(5 * corners, 5 * corners + joints)
-        self.problem = QpProblem(layout, 6 + sum(held), 5 * corners + joints)
+        self.problem = QpProblem(layout.size, 6 + sum(held), 5 * corners + joints)
         # Pyramid rows: |t·f| ≤ μ n·f ≤ μ f_max, so t·f − μ n·f ≥ −2 μ f_max: an exact,
         # never active lower bound (huge bounds spoil ProxQP's infeasibility test).
         facet_lower = -2.0 * mu * config.max_normal_force - 1.0
@@ -242,53 +141,48 @@ class StanceQp:
         self.rotations: np.ndarray | None = None
         self.corner_rotations = np.zeros((0, 3, 3))
         self.fixed_hessian = np.zeros_like(self.problem.hessian)
-        self.solver = PersistentQp(
-            layout.size,
-            self.problem.eq_matrix.shape[0],
-            self.problem.in_matrix.shape[0],
-            max_iterations=config.max_iterations,
-            eps_abs=config.eps_abs,
+        self.solver = qp_backend(
+            config, size=layout.size, n_eq=self.problem.eq_matrix.shape[0], n_in=self.problem.in_matrix.shape[0]
         )
 
-    def set_contact_frames(
-        self, phases: tuple[ContactPhase, ...], force_task: ContactForceTask, fixed_tasks: list[FixedHessianTask]
-    ) -> None:
-        """Friction rows and fixed Hessian for the planned contact frames of the
-        stance ``phases``, rebuilt only when their rotations change; gives the
-        force task its per-corner rotations (the same array while unchanged)."""
+    def set_contact_frames(self, phases: tuple[ContactPhase, ...]) -> bool:
+        """Friction rows for the planned contact frames of the stance ``phases``,
+        rebuilt only when their rotations change. Returns whether they changed
+        (the fixed Hessian then needs :meth:`rebuild_fixed_hessian`)."""
         # Phases are frozen (read-only arrays): the same objects have the same rotations.
-        if self.phases is None or any(a is not b for a, b in zip(phases, self.phases)):
-            self.phases = phases
-            rotations = np.array([phase.rotation for phase in phases]).reshape(-1, 3, 3)
-            if self.rotations is None or rotations.tobytes() != self.rotations.tobytes():
-                self.rotations = rotations
-                self.corner_rotations = rotations[self.corner_owner]
-                force_task.rotations = self.corner_rotations  # its Hessian below needs them
-                self._rebuild_frame_parts(fixed_tasks)
-        force_task.rotations = self.corner_rotations
-
-    def _rebuild_frame_parts(self, fixed_tasks: list[FixedHessianTask]) -> None:
-        rotations = self.rotations
+        if self.phases is not None and all(a is b for a, b in zip(phases, self.phases)):
+            return False
+        self.phases = phases
+        rotations = np.array([phase.rotation for phase in phases]).reshape(-1, 3, 3)
+        if self.rotations is not None and rotations.tobytes() == self.rotations.tobytes():
+            return False
+        self.rotations = rotations
+        self.corner_rotations = rotations[self.corner_owner]
         layout, problem = self.layout, self.problem
         for k, owner in enumerate(self.corner_owner):
             rotation = rotations[owner]
             row, columns = 5 * k, slice(layout.nv + 3 * k, layout.nv + 3 * k + 3)
             problem.in_matrix[row : row + 4, columns] = self.cone @ rotation.T  # rows act on world forces
             problem.in_matrix[row + 4, columns] = rotation[:, 2]
+        return True
+
+    def rebuild_fixed_hessian(self, fixed_tasks: list[FixedHessianTask]) -> None:
+        """The fixed tasks' Hessian for the current frames (their targets set)."""
         self.fixed_hessian[:] = 0.0
         for task in fixed_tasks:
             if task.weight != 0.0:
-                task.add_hessian(self.fixed_hessian, layout)
+                task.add_hessian(self.fixed_hessian, self.layout)
         # Only the acceleration block changes tick to tick; the rest stays as set here.
-        problem.hessian[:] = self.fixed_hessian
+        self.problem.hessian[:] = self.fixed_hessian
 
 
 class WholeBodyQp(WholeBodyController):
     """Task-space inverse dynamics for a ``robot: {kind: model}`` (see module doc).
 
     Attributes:
+        tasks: the QP's tasks, in stacking order (``wbc.tasks``).
         fallback_count: QP failures handled by the fallback command.
-        last_status: ProxQP status of the last solve.
+        last_status: the solver's status of the last solve.
         last_forces: contact name -> corner forces of the last solution [N], (n, 3).
         last_accelerations: ``v̇`` of the last solution (Pinocchio convention).
     """
@@ -316,29 +210,10 @@ class WholeBodyQp(WholeBodyController):
         nominal_q, _ = robot.mujoco_to_pinocchio(nominal_qpos, np.zeros(robot.nv))
         self.joint_offsets = nominal_qpos[7:] - nominal_q[7:]
         self.corner_counts = {name: len(c) for name, c in zip(robot.contact_names, robot.contact_corners)}
-        weights, gains = config.weights, config.gains
-        self.force_task = ContactForceTask(
-            normal_weight=weights.force_normal,
-            tangential_weight=weights.force_tangential,
-            tangential_regularization=weights.force_tangential_regularization,
+        self.tasks: tuple[Task, ...] = tuple(
+            task_config.build(mass=self.mass, nominal_joint_positions=nominal_q[7:])
+            for task_config in config.tasks.enabled().values()
         )
-        self.momentum_task = MomentumTask(
-            weight=1.0,
-            axes_weights=np.array([weights.momentum_linear] * 3 + [weights.momentum_angular] * 3),
-        )
-        self.base_task = BaseOrientationTask(weight=weights.base_orientation, kp=gains.base_kp, kd=gains.base_kd)
-        self.swing_task = SwingFootTask(weight=weights.swing, kp=gains.swing_kp, kd=gains.swing_kd)
-        self.posture_task = PostureTask(
-            weight=weights.posture, kp=gains.posture_kp, kd=gains.posture_kd, nominal=nominal_q[7:]
-        )
-        self.tasks = [
-            self.force_task,
-            self.momentum_task,
-            self.base_task,
-            self.swing_task,
-            self.posture_task,
-            RegularizationTask(weight=weights.regularization),
-        ]
         self.acceleration_tasks = [t for t in self.tasks if isinstance(t, AccelerationTask)]
         self.fixed_tasks = [t for t in self.tasks if isinstance(t, FixedHessianTask)]
         self.fallback_count = 0
@@ -351,6 +226,13 @@ class WholeBodyQp(WholeBodyController):
         self.last_accelerations = np.zeros(self.nv)
         self._initial_orientation = np.eye(3)
 
+    def task(self, name: str) -> Task:
+        """The task named ``name`` (its key under ``wbc.tasks``)."""
+        for task in self.tasks:
+            if task.name == name:
+                return task
+        raise KeyError(f"no task {name!r}; the tasks are {[t.name for t in self.tasks]}")
+
     # ------------------------------------------------------------------ layer
 
     def reset(self, *, initial_state: RobotState) -> None:
@@ -362,8 +244,6 @@ class WholeBodyQp(WholeBodyController):
         q, _ = self.robot.mujoco_to_pinocchio(initial_state.qpos, initial_state.qvel)
         terms = self.terms_builder.compute(q, np.zeros(self.nv))
         self._initial_orientation = yaw_only(terms.base_rotation)
-        self.base_task.reference = self._initial_orientation
-        self.base_task.angular_velocity = np.zeros(3)
 
     def step(
         self, state: RobotState, plan: PlannerOutput, mpc: MpcSolution, *, tick: int, time: float
@@ -376,14 +256,18 @@ class WholeBodyQp(WholeBodyController):
         stance_phases = tuple(phase for _, phase in phases if phase is not None)
         stance = tuple(n for n, phase in phases if phase is not None)
         qp = self._stance_qp(stance)
-        qp.set_contact_frames(stance_phases, self.force_task, self.fixed_tasks)
-        self._set_references(terms, plan, mpc, qp, tick=tick, time=time)
+        frames_changed = qp.set_contact_frames(stance_phases)
+        references = self._references(terms, plan, mpc, qp, tick=tick, time=time)
+        for task in self.tasks:
+            task.follow(references)
+        if frames_changed:
+            qp.rebuild_fixed_hessian(self.fixed_tasks)
         self._build(terms, qp)
         try:
             x, status, iterations = qp.solver.solve(qp.problem)
-        except Exception as error:  # ProxSuite raises ValueError/RuntimeError on bad input
-            x, status, iterations = None, f"error: {error}", 0
-            qp.solver.initialized = False
+        except Exception as error:  # backends raise ValueError/RuntimeError/their own on bad input
+            x, status, iterations = None, f"error: {type(error).__name__}: {error}", 0
+            qp.solver.forget()
         self.last_status, self.last_iterations = status, iterations
         contacts_active = {n: phase is not None for n, phase in phases}
         if x is None:
@@ -427,27 +311,39 @@ class WholeBodyQp(WholeBodyController):
             knot = self._knots[key] = mpc.knot_in_effect(tick=tick, base_dt=self.base_dt)
         return knot
 
-    def _set_references(
+    def _references(
         self, terms: RobotTerms, plan: PlannerOutput, mpc: MpcSolution, qp: StanceQp, *, tick: int, time: float
-    ) -> None:
+    ) -> TaskReferences:
+        """What the plan and the MPC ask of the tasks at this tick."""
         knot = self._knot_in_effect(mpc, tick)
         knot_forces = {name: forces[knot] for name, forces in mpc.corner_forces.items()}
-        self.force_task.targets = self._force_targets(knot_forces, qp.layout)
-        self.momentum_task.desired = self._momentum_rate(terms, mpc, knot_forces, time=time)
-        heading = heading_reference(plan, time)
-        if heading is None:  # e.g. the stand planner: keep the initial heading
-            self.base_task.reference = self._initial_orientation
-            self.base_task.angular_velocity = np.zeros(3)
+        # = mpc.total_force(knot), from the forces already picked.
+        total_force = np.concatenate(list(knot_forces.values())).sum(axis=0) if knot_forces else np.zeros(3)
+        com, velocity, angular_momentum = self._mpc_prediction(mpc, time=time)
+        orientation = base_orientation_reference(plan, time)
+        if orientation is None:  # e.g. the stand planner: keep the initial heading
+            base_orientation, yaw_rate = self._initial_orientation, 0.0
         else:
-            yaw, yaw_rate = heading
-            self.base_task.reference = _pitched(yaw, pitch_reference(plan, time))
-            self.base_task.angular_velocity = np.array([0.0, 0.0, yaw_rate])
-        trajectories = plan.swing_trajectories or {}
-        self.swing_task.targets = {
-            name: trajectories[name](time)
+            base_orientation, yaw_rate = orientation
+        trajectories = plan.swing_trajectories
+        swing = {
+            name: trajectories[name].sample(time)
             for name in self.robot.contact_names
             if name not in qp.layout.stance and name in trajectories
         }
+        return TaskReferences(
+            time=time,
+            layout=qp.layout,
+            corner_rotations=qp.corner_rotations,
+            corner_forces=self._force_targets(knot_forces, qp.layout),
+            total_force=total_force,
+            com_position=com,
+            com_velocity=velocity,
+            angular_momentum=angular_momentum,
+            base_orientation=base_orientation,
+            base_angular_velocity=np.array([0.0, 0.0, yaw_rate]),
+            swing=swing,
+        )
 
     def _force_targets(self, knot_forces: dict[str, np.ndarray], layout: VariableLayout) -> np.ndarray:
         """The MPC's corner forces of the stance corners, (n_corners, 3)."""
@@ -459,25 +355,19 @@ class WholeBodyQp(WholeBodyController):
             targets.append(forces)
         return np.concatenate(targets, dtype=float) if targets else np.zeros((0, 3))
 
-    def _momentum_rate(self, terms: RobotTerms, mpc: MpcSolution, knot_forces: dict[str, np.ndarray], *, time: float) -> np.ndarray:
-        """Desired ``ḣ``: the MPC's total force plus PD towards its predicted CoM,
-        velocity and angular momentum, interpolated at ``time``."""
-        gains = self.config.gains
-        # = mpc.total_force(knot), from the forces already picked.
-        total_force = np.concatenate(list(knot_forces.values())).sum(axis=0) if knot_forces else np.zeros(3)
+    def _mpc_prediction(self, mpc: MpcSolution, *, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The MPC's predicted CoM [m], velocity [m/s] and angular momentum
+        [kg m²/s], interpolated linearly between its knots at ``time`` [s]."""
         # Scalars: Python's math is faster than numpy's here.
         s = (time - mpc.tick * self.base_dt) / mpc.knot_dt
         k = min(max(math.floor(s), 0), len(mpc.com_position) - 2)
         alpha = min(max(s - k, 0.0), 1.0)
         blend = np.array([1.0 - alpha, alpha])
-        com_ref = blend @ mpc.com_position[k : k + 2]
-        vel_ref = blend @ mpc.com_velocity[k : k + 2]
-        ang_ref = blend @ mpc.angular_momentum[k : k + 2]
-        accel_ff = total_force / self.mass + GRAVITY
-        com_velocity = terms.momentum[:3] / self.mass
-        linear = self.mass * (accel_ff + gains.com_kp * (com_ref - terms.com) + gains.com_kd * (vel_ref - com_velocity))
-        angular = gains.angular_momentum_kd * (ang_ref - terms.momentum[3:])
-        return np.concatenate([linear, angular])
+        return (
+            blend @ mpc.com_position[k : k + 2],
+            blend @ mpc.com_velocity[k : k + 2],
+            blend @ mpc.angular_momentum[k : k + 2],
+        )
 
     def _build(self, terms: RobotTerms, qp: StanceQp) -> None:
         """Fill ``qp.problem`` in place for this tick."""
@@ -514,11 +404,11 @@ class WholeBodyQp(WholeBodyController):
     def _held_contact_rhs(self, terms: RobotTerms, qp: StanceQp) -> np.ndarray:
         """``−Kd ẋ − Kp e − J̇ v`` of the held rows (``e``: the contact's pose error
         to its planned placement; not computed when ``Kp = 0``, the default)."""
-        gains = self.config.gains
+        gains = self.config.held_contacts
         ids = qp.contact_ids
-        desired = -gains.contact_kd * terms.contact_velocities[ids] - terms.contact_drifts[ids]
-        if gains.contact_kp != 0.0:
-            desired -= gains.contact_kp * self._held_contact_error(terms, qp)
+        desired = -gains.kd * terms.contact_velocities[ids] - terms.contact_drifts[ids]
+        if gains.kp != 0.0:
+            desired -= gains.kp * self._held_contact_error(terms, qp)
         return desired[qp.held_contact, qp.held_axis]
 
     def _held_contact_error(self, terms: RobotTerms, qp: StanceQp) -> np.ndarray:

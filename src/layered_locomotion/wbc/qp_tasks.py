@@ -2,10 +2,16 @@
 
 A task is ``w ‖A x_c − b‖²`` over a block ``x_c = x[columns]`` of the QP
 variables ``x = [v̇, f_1, ..., f_k]`` (joint accelerations in Pinocchio's
-convention, then the world-frame force at each stance corner). Subclasses give
-``A``, ``b`` and the block (:meth:`Task.residual`, the definition);
-:meth:`Task.add_to` adds the task to the QP cost ``½ xᵀ H x + gᵀ x`` as
+convention, then the world-frame force at each stance corner). Each task
+gives its :class:`Objective` (``name``, ``weight``, ``A``, ``b``, ``columns``)
+at the current state (:meth:`Task.objective`, the definition);
+:meth:`Task.add_to` adds it to the QP cost ``½ xᵀ H x + gᵀ x`` as
 ``H += w AᵀA``, ``g −= w Aᵀb``.
+
+Targets: each task has a typed ``set_target(...)``; the controller gathers
+what the plan and the MPC ask for this tick in one :class:`TaskReferences`
+and hands it to every task's :meth:`Task.follow`, which picks its part and
+calls ``set_target``.
 
 The controller assembles the cost faster than one ``add_to`` per task
 (numpy's per-call overhead dominates at these sizes), with the same result:
@@ -23,10 +29,12 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
+from typing import ClassVar, Mapping, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from layered_locomotion.messages import GRAVITY, SwingSample
 from layered_locomotion.wbc.qp_model import RobotTerms
 
 
@@ -61,22 +69,89 @@ class VariableLayout:
         return self._force_slices[name]
 
 
-class Task(ABC):
-    """A weighted least-squares objective ``weight ‖A x − b‖²``."""
+class Objective(NamedTuple):
+    """``weight ‖a x[columns] − b‖²``, one task's term of the QP cost.
 
-    def __init__(self, *, weight: float) -> None:
+    Attributes:
+        name: the task's name (its key under ``wbc.tasks``).
+        weight: ``w`` (≥ 0).
+        a: (rows, width of ``columns``). b: (rows,).
+        columns: the block of ``x`` that ``a`` acts on.
+    """
+
+    name: str
+    weight: float
+    a: np.ndarray
+    b: np.ndarray
+    columns: slice
+
+
+class TaskReferences(NamedTuple):
+    """What the plan and the MPC ask of the tasks at one WBC tick (world frame).
+
+    Attributes:
+        time: [s].
+        layout: the QP's variable layout (the stance set).
+        corner_rotations: planned contact frame of each stance corner, (n_corners, 3, 3).
+        corner_forces: the MPC's force at each stance corner [N], (n_corners, 3).
+        total_force: the MPC's total contact force [N], (3,).
+        com_position [m], com_velocity [m/s], angular_momentum [kg m²/s]: the
+            MPC's prediction at ``time``, (3,) each.
+        base_orientation: base orientation target, (3, 3); base_angular_velocity:
+            its angular velocity [rad/s], (3,).
+        swing: swinging contact name -> its planned sample at ``time``.
+    """
+
+    time: float
+    layout: VariableLayout
+    corner_rotations: np.ndarray
+    corner_forces: np.ndarray
+    total_force: np.ndarray
+    com_position: np.ndarray
+    com_velocity: np.ndarray
+    angular_momentum: np.ndarray
+    base_orientation: np.ndarray
+    base_angular_velocity: np.ndarray
+    swing: Mapping[str, SwingSample]
+
+
+class Task(ABC):
+    """A weighted least-squares objective ``weight ‖A x − b‖²``.
+
+    Subclasses set :attr:`name`, give :meth:`objective`, a keyword-only
+    ``set_target(...)`` and :meth:`follow`. ``kp`` [1/s²] and ``kd`` [1/s]
+    are the gains of :meth:`pd_acceleration` (0 for tasks without feedback).
+    """
+
+    name: ClassVar[str]
+
+    def __init__(self, *, weight: float, kp: float = 0.0, kd: float = 0.0) -> None:
         self.weight = float(weight)
+        self.kp, self.kd = float(kp), float(kd)
 
     @abstractmethod
-    def residual(self, terms: RobotTerms, layout: VariableLayout) -> tuple[np.ndarray, np.ndarray, slice]:
-        """``(A, b, columns)`` at the current state; ``A`` acts on ``x[columns]``."""
+    def objective(self, terms: RobotTerms, layout: VariableLayout) -> Objective:
+        """The objective at the current state and target."""
+
+    def follow(self, references: TaskReferences) -> None:
+        """Take this task's target from ``references`` (default: the target is fixed)."""
+
+    def pd_acceleration(self, error, velocity_error, feedforward=0.0):
+        """``feedforward + kp error + kd velocity_error``: the reference
+        acceleration of a PD on ``error`` (same units as ``feedforward``·s²)."""
+        return feedforward + self.kp * error + self.kd * velocity_error
 
     def add_to(self, hessian: np.ndarray, gradient: np.ndarray, terms: RobotTerms, layout: VariableLayout) -> None:
+        """``hessian += w AᵀA``, ``gradient −= w Aᵀb`` on the task's block."""
         if self.weight == 0.0:
             return
-        a, b, columns = self.residual(terms, layout)
-        hessian[columns, columns] += self.weight * (a.T @ a)
-        gradient[columns] -= self.weight * (a.T @ b)
+        objective = self.objective(terms, layout)
+        columns = objective.columns
+        hessian[columns, columns] += objective.weight * (objective.a.T @ objective.a)
+        gradient[columns] -= objective.weight * (objective.a.T @ objective.b)
+
+    def _objective(self, a: np.ndarray, b: np.ndarray, columns: slice) -> Objective:
+        return Objective(self.name, self.weight, a, b, columns)
 
 
 class AccelerationTask(Task):
@@ -97,12 +172,6 @@ class FixedHessianTask(Task):
     def add_gradient(self, gradient: np.ndarray, terms: RobotTerms, layout: VariableLayout) -> None:
         """``gradient −= w Aᵀb`` on the task's block."""
 
-    def add_to(self, hessian, gradient, terms, layout):
-        if self.weight == 0.0:
-            return
-        self.add_hessian(hessian, layout)
-        self.add_gradient(gradient, terms, layout)
-
 
 def stacked_acceleration_rows(
     tasks: list[AccelerationTask], terms: RobotTerms, layout: VariableLayout
@@ -113,12 +182,12 @@ def stacked_acceleration_rows(
     for task in tasks:
         if task.weight == 0.0:
             continue
-        a, b, _ = task.residual(terms, layout)
-        if b.size == 0:
+        objective = task.objective(terms, layout)
+        if objective.b.size == 0:
             continue
-        blocks.append(a)
-        targets.append(b)
-        weights.append(task.weight)
+        blocks.append(objective.a)
+        targets.append(objective.b)
+        weights.append(objective.weight)
     if not blocks:
         return np.zeros((0, layout.nv)), np.zeros(0)
     scale = _row_scale(tuple(weights), tuple(b.size for b in targets))
@@ -145,15 +214,13 @@ class ContactForceTask(FixedHessianTask):
     from the momentum task (whose feed-forward is the MPC's total force) and
     the regulariser picks the distribution with the least internal force.
 
-    Set before each solve, one row per stance corner in variable order:
-    ``targets`` (n_corners, 3) and ``rotations`` (n_corners, 3, 3) (the
-    corner's contact frame, z the normal).
-
     Per corner (rotation ``R``, target ``t``) the cost is
     ``‖D_t Rᵀ (f − t)‖² + ‖D_r Rᵀ f‖²`` with ``D_t = diag(√w_t, √w_t, √w_n)``
     and ``D_r = diag(√w_r, √w_r, 0)``: Hessian block ``R (D_t² + D_r²) Rᵀ``,
-    gradient ``−R D_t² Rᵀ t``.
+    gradient ``−R D_t² Rᵀ t``. The weights are inside ``A``: ``weight`` is 1.
     """
+
+    name = "contact_force"
 
     def __init__(self, *, normal_weight: float, tangential_weight: float, tangential_regularization: float) -> None:
         super().__init__(weight=1.0)
@@ -162,122 +229,218 @@ class ContactForceTask(FixedHessianTask):
         self.regularization = np.sqrt(tangential_regularization)
         self.tracking_weights = np.array([self.tangential, self.tangential, self.normal]) ** 2
         self.pull_weights = np.array([self.regularization, self.regularization, 0.0]) ** 2
-        self.targets = np.zeros((0, 3))
-        self.rotations = np.zeros((0, 3, 3))
+        self._forces = np.zeros((0, 3))
+        self._rotations = np.zeros((0, 3, 3))
         self._map_rotations: np.ndarray | None = None
         self._map = np.zeros((0, 0))
 
-    def residual(self, terms, layout):
-        corners = self.rotations.shape[0]
+    @property
+    def forces(self) -> np.ndarray:
+        """Target force of each stance corner [N], (n_corners, 3)."""
+        return self._forces
+
+    @property
+    def rotations(self) -> np.ndarray:
+        """Contact frame of each stance corner (z the normal), (n_corners, 3, 3)."""
+        return self._rotations
+
+    def set_target(self, *, forces: np.ndarray, rotations: np.ndarray) -> None:
+        """One row per stance corner in variable order: ``forces`` [N] (n, 3)
+        and the corner's contact frame ``rotations`` (n, 3, 3). Pass the same
+        ``rotations`` array while the frames do not change: a map built from
+        it is kept until another array comes."""
+        self._forces, self._rotations = forces, rotations
+
+    def follow(self, references: TaskReferences) -> None:
+        self.set_target(forces=references.corner_forces, rotations=references.corner_rotations)
+
+    def objective(self, terms, layout):
+        corners = self._rotations.shape[0]
         a = np.zeros((6 * corners, 3 * corners))
         b = np.zeros(6 * corners)
-        for j, (rotation, target) in enumerate(zip(self.rotations, self.targets)):
+        for j, (rotation, target) in enumerate(zip(self._rotations, self._forces)):
             tracking = rotation.T * np.sqrt(self.tracking_weights)[:, None]
             a[6 * j : 6 * j + 3, 3 * j : 3 * j + 3] = tracking
             b[6 * j : 6 * j + 3] = tracking @ target
             a[6 * j + 3 : 6 * j + 5, 3 * j : 3 * j + 3] = rotation.T[:2] * self.regularization
-        return a, b, slice(layout.nv, layout.size)
+        return self._objective(a, b, slice(layout.nv, layout.size))
 
     def add_hessian(self, hessian, layout):
         weights = self.tracking_weights + self.pull_weights
-        for j, rotation in enumerate(self.rotations):
+        for j, rotation in enumerate(self._rotations):
             block = slice(layout.nv + 3 * j, layout.nv + 3 * j + 3)
             hessian[block, block] += self.weight * (rotation * weights) @ rotation.T
 
     def add_gradient(self, gradient, terms, layout):
-        gradient[layout.nv :] -= self.weight * (self._tracking_map() @ self.targets.ravel())
+        gradient[layout.nv :] -= self.weight * (self._tracking_map() @ self._forces.ravel())
 
     def _tracking_map(self) -> np.ndarray:
-        """Block-diagonal ``R D_t² Rᵀ`` over the corners. Cached until ``rotations``
-        is replaced by another array (the controller replaces it only when the
-        planned contact frames change)."""
-        if self._map_rotations is not self.rotations:
-            corners = self.rotations.shape[0]
+        """Block-diagonal ``R D_t² Rᵀ`` over the corners, cached until the
+        target's ``rotations`` is another array."""
+        if self._map_rotations is not self._rotations:
+            corners = self._rotations.shape[0]
             self._map = np.zeros((3 * corners, 3 * corners))
-            for j, rotation in enumerate(self.rotations):
+            for j, rotation in enumerate(self._rotations):
                 self._map[3 * j : 3 * j + 3, 3 * j : 3 * j + 3] = (rotation * self.tracking_weights) @ rotation.T
-            self._map_rotations = self.rotations
+            self._map_rotations = self._rotations
         return self._map
 
 
 class MomentumTask(AccelerationTask):
-    """Centroidal momentum rate ``A_g v̇ + Ȧ_g v`` towards a desired rate.
+    """Centroidal momentum rate ``A_g v̇ + Ȧ_g v`` towards
 
-    ``desired`` (6,) is set before each solve [N, N m]; ``axes_weights`` (6,)
-    weighs the linear and angular rows.
+        ḣ* = [m (a_ff + Kp (c* − c) + Kd (ċ* − ċ)),  Kd_L (L* − L)],
+
+    ``a_ff = Σf* / m + g``, with the target CoM ``c*`` [m], velocity ``ċ*``
+    [m/s], angular momentum ``L*`` [kg m²/s] and total contact force ``Σf*``
+    [N] (the MPC's). The linear and angular rows are weighted by
+    ``linear_weight`` and ``angular_weight`` (inside ``A``: ``weight`` is 1).
+
+    Args:
+        mass: robot mass [kg]. kp [1/s²], kd [1/s]: CoM gains. angular_kd: [1/s].
     """
 
-    def __init__(self, *, weight: float, axes_weights: np.ndarray) -> None:
-        super().__init__(weight=weight)
-        self.axes = np.sqrt(np.asarray(axes_weights, dtype=float))
-        self.desired = np.zeros(6)
+    name = "momentum"
 
-    def residual(self, terms, layout):
-        b = self.desired - terms.centroidal_drift
-        return self.axes[:, None] * terms.centroidal_map, self.axes * b, slice(0, layout.nv)
+    def __init__(
+        self, *, mass: float, linear_weight: float, angular_weight: float, kp: float, kd: float, angular_kd: float
+    ) -> None:
+        super().__init__(weight=1.0, kp=kp, kd=kd)
+        self.mass = float(mass)
+        self.angular_kd = float(angular_kd)
+        self.axes = np.sqrt(np.array([linear_weight] * 3 + [angular_weight] * 3, dtype=float))
+        self._com = np.zeros(3)
+        self._velocity = np.zeros(3)
+        self._angular_momentum = np.zeros(3)
+        self._total_force = np.array([0.0, 0.0, -self.mass * GRAVITY[2]])
+
+    def set_target(
+        self, *, com_position: np.ndarray, com_velocity: np.ndarray, angular_momentum: np.ndarray, total_force: np.ndarray
+    ) -> None:
+        """Targets in the world frame: CoM [m], its velocity [m/s], angular
+        momentum about it [kg m²/s], total contact force [N]; (3,) each."""
+        self._com, self._velocity = com_position, com_velocity
+        self._angular_momentum, self._total_force = angular_momentum, total_force
+
+    def follow(self, references: TaskReferences) -> None:
+        self.set_target(
+            com_position=references.com_position,
+            com_velocity=references.com_velocity,
+            angular_momentum=references.angular_momentum,
+            total_force=references.total_force,
+        )
+
+    def desired_rate(self, terms: RobotTerms) -> np.ndarray:
+        """``ḣ*`` [N, N m], (6,)."""
+        feedforward = self._total_force / self.mass + GRAVITY
+        com_velocity = terms.momentum[:3] / self.mass
+        linear = self.mass * self.pd_acceleration(self._com - terms.com, self._velocity - com_velocity, feedforward)
+        angular = self.angular_kd * (self._angular_momentum - terms.momentum[3:])
+        return np.concatenate([linear, angular])
+
+    def objective(self, terms, layout):
+        b = self.desired_rate(terms) - terms.centroidal_drift
+        return self._objective(self.axes[:, None] * terms.centroidal_map, self.axes * b, slice(0, layout.nv))
 
 
 class BaseOrientationTask(AccelerationTask):
-    """Base angular acceleration (world) towards ``Kp log(R_ref Rᵀ) + Kd (ω_ref − ω)``.
+    """Base angular acceleration (world) towards ``Kp log(R* Rᵀ) + Kd (ω* − ω)``,
+    with the target orientation ``R*`` and angular velocity ``ω*`` [rad/s]
+    (world axes): upright at the plan's heading, yaw rate and pitch."""
 
-    ``reference`` (3, 3) and ``angular_velocity`` ω_ref (3,) [rad/s], world
-    axes, are set by the controller (upright at the plan's heading and yaw
-    rate, or the initial heading when the plan has none).
-    """
+    name = "base_orientation"
 
     def __init__(self, *, weight: float, kp: float, kd: float) -> None:
-        super().__init__(weight=weight)
-        self.kp, self.kd = kp, kd
-        self.reference = np.eye(3)
-        self.angular_velocity = np.zeros(3)
+        super().__init__(weight=weight, kp=kp, kd=kd)
+        self._orientation = np.eye(3)
+        self._angular_velocity = np.zeros(3)
 
-    def residual(self, terms, layout):
-        error = pin.log3(self.reference @ terms.base_rotation.T)
-        desired = self.kp * error + self.kd * (self.angular_velocity - terms.base_angular_velocity)
-        return terms.base_angular_jacobian, desired - terms.base_angular_drift, slice(0, layout.nv)
+    @property
+    def orientation(self) -> np.ndarray:
+        """Target orientation ``R*``, (3, 3)."""
+        return self._orientation
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        """Target angular velocity ``ω*`` [rad/s], (3,)."""
+        return self._angular_velocity
+
+    def set_target(self, *, orientation: np.ndarray, angular_velocity: np.ndarray) -> None:
+        """``orientation`` (3, 3) and ``angular_velocity`` [rad/s] (3,), world axes."""
+        self._orientation, self._angular_velocity = orientation, angular_velocity
+
+    def follow(self, references: TaskReferences) -> None:
+        self.set_target(orientation=references.base_orientation, angular_velocity=references.base_angular_velocity)
+
+    def objective(self, terms, layout):
+        error = pin.log3(self._orientation @ terms.base_rotation.T)
+        desired = self.pd_acceleration(error, self._angular_velocity - terms.base_angular_velocity)
+        return self._objective(terms.base_angular_jacobian, desired - terms.base_angular_drift, slice(0, layout.nv))
 
 
 class SwingFootTask(AccelerationTask):
-    """Linear acceleration of the swinging contacts towards their trajectories.
+    """Linear acceleration of the swinging contacts towards their trajectories:
+    ``p̈* + Kp (p* − p) + Kd (ṗ* − ṗ)``."""
 
-    ``targets`` maps a contact name to ``(position [m], velocity [m/s],
-    acceleration [m/s²])``; contacts in stance are skipped by the controller.
-    """
+    name = "swing_foot"
 
     def __init__(self, *, weight: float, kp: float, kd: float) -> None:
-        super().__init__(weight=weight)
-        self.kp, self.kd = kp, kd
-        self.targets: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        super().__init__(weight=weight, kp=kp, kd=kd)
+        self._targets: Mapping[str, SwingSample] = {}
 
-    def residual(self, terms, layout):
-        if not self.targets:  # all feet in stance: the common case, kept cheap
-            return np.zeros((0, layout.nv)), np.zeros(0), slice(0, layout.nv)
+    @property
+    def targets(self) -> Mapping[str, SwingSample]:
+        """Contact name -> its target sample."""
+        return self._targets
+
+    def set_target(self, *, targets: Mapping[str, SwingSample]) -> None:
+        """Contact name -> position [m], velocity [m/s], acceleration [m/s²]
+        (world) of each swinging contact with a target."""
+        self._targets = targets
+
+    def follow(self, references: TaskReferences) -> None:
+        self.set_target(targets=references.swing)
+
+    def objective(self, terms, layout):
+        if not self._targets:  # all feet in stance: the common case, kept cheap
+            return self._objective(np.zeros((0, layout.nv)), np.zeros(0), slice(0, layout.nv))
         rows_a, rows_b = [], []
-        for name, (position, velocity, acceleration) in self.targets.items():
+        for name, (position, velocity, acceleration) in self._targets.items():
             contact = terms.contact(name)
-            desired = (
-                np.asarray(acceleration)
-                + self.kp * (np.asarray(position) - contact.position)
-                + self.kd * (np.asarray(velocity) - contact.velocity[:3])
+            desired = self.pd_acceleration(
+                np.asarray(position) - contact.position,
+                np.asarray(velocity) - contact.velocity[:3],
+                np.asarray(acceleration),
             )
             rows_a.append(contact.jacobian[:3])
             rows_b.append(desired - contact.drift[:3])
-        return np.vstack(rows_a), np.concatenate(rows_b), slice(0, layout.nv)
+        return self._objective(np.vstack(rows_a), np.concatenate(rows_b), slice(0, layout.nv))
 
 
 class PostureTask(FixedHessianTask):
-    """Joint accelerations towards ``Kp (q_nom − q) − Kd q̇`` [rad/s²]."""
+    """Joint accelerations towards ``Kp (q* − q) − Kd q̇`` [rad/s²], ``q*`` the
+    nominal posture (Pinocchio joint coordinates [rad])."""
+
+    name = "posture"
 
     def __init__(self, *, weight: float, kp: float, kd: float, nominal: np.ndarray) -> None:
-        super().__init__(weight=weight)
-        self.kp, self.kd = kp, kd
-        self.nominal = np.asarray(nominal, dtype=float)  # Pinocchio joint coordinates
+        super().__init__(weight=weight, kp=kp, kd=kd)
+        self.set_target(joint_positions=nominal)
 
-    def residual(self, terms, layout):
-        return np.eye(layout.nv - 6), self._desired(terms), slice(6, layout.nv)
+    @property
+    def joint_positions(self) -> np.ndarray:
+        """Target joint positions ``q*`` [rad]."""
+        return self._joint_positions
+
+    def set_target(self, *, joint_positions: np.ndarray) -> None:
+        """``q*`` [rad], (n_joints,), Pinocchio joint coordinates."""
+        self._joint_positions = np.asarray(joint_positions, dtype=float)
+
+    def objective(self, terms, layout):
+        return self._objective(np.eye(layout.nv - 6), self._desired(terms), slice(6, layout.nv))
 
     def _desired(self, terms) -> np.ndarray:
-        return self.kp * (self.nominal - terms.q[7:]) - self.kd * terms.v[6:]
+        return self.pd_acceleration(self._joint_positions - terms.q[7:], -terms.v[6:])
 
     def add_hessian(self, hessian, layout):
         # A is the identity on the joint block: add to the diagonal directly.
@@ -289,10 +452,12 @@ class PostureTask(FixedHessianTask):
 
 
 class RegularizationTask(FixedHessianTask):
-    """``‖x‖²``: keeps the Hessian positive definite."""
+    """``‖x‖²``: keeps the Hessian positive definite (no target)."""
 
-    def residual(self, terms, layout):
-        return np.eye(layout.size), np.zeros(layout.size), slice(0, layout.size)
+    name = "regularization"
+
+    def objective(self, terms, layout):
+        return self._objective(np.eye(layout.size), np.zeros(layout.size), slice(0, layout.size))
 
     def add_hessian(self, hessian, layout):
         hessian[np.diag_indices(layout.size)] += self.weight
