@@ -1,6 +1,6 @@
-"""Time one whole-body QP step, and placo's DynamicsSolver on the same problems.
+"""Time one whole-body QP step, its QP solvers, and placo's DynamicsSolver on the same problems.
 
-    python benchmarks/wbc_step.py --robot aliengo [--steps 300]
+    python benchmarks/wbc_step.py --robot aliengo [--steps 300] [--solvers proxsuite piqp ...]
 
 The robot stands (stand planner contacts, a constant MPC asking each corner
 for its share of the weight) in MuJoCo for ``--settle`` s; then, for
@@ -8,7 +8,13 @@ for its share of the weight) in MuJoCo for ``--settle`` s; then, for
 update + QP) is timed, and placo's ``DynamicsSolver`` is given the same state
 and contacts (point or planar contacts on the same bodies, CoM, base
 orientation, posture tasks, torque limits) and timed on ``update_kinematics`` +
-``solve``. Prints JSON: median and p95 of each [µs], and the ratio.
+``solve``. Then the recorded states are replayed through a fresh
+``whole_body_qp`` per QP solver (``wbc.qp_solver``: ``proxsuite``, the
+default, and each solver qpsolvers has installed, or those of ``--solvers``),
+each step timed, its torques compared with the default's on the same state.
+Prints JSON: median and p95 of each [µs], the ratio, and per solver the
+replay's median / p95 [µs], the largest torque difference to ``proxsuite``
+[N m] and the fallbacks; and the solvers' table on stderr.
 Run from the repository root (ergoCub's model path is relative to it).
 """
 
@@ -29,18 +35,62 @@ from layered_locomotion.messages import MpcSolution, SolverStats
 from layered_locomotion.scheduler import build_layer
 
 
-def build(robot: str):
-    data = {
+def stack_data(robot: str, *, qp_solver: str = "proxsuite") -> dict:
+    return {
         "robot": {"kind": "model", "name": robot},
         "schedule": {"rates": {"planner": 50, "mpc": 50, "wbc": 200, "sim": 1000}},
         "planner": {"kind": "stand"},
         "mpc": {"kind": "stable"},
-        "wbc": {"kind": "whole_body_qp"},
+        "wbc": {"kind": "whole_body_qp", "qp_solver": qp_solver},
         "sim": {"kind": "mujoco"},
     }
-    config = config_from_dict(data)
 
+
+def build(robot: str):
+    config = config_from_dict(stack_data(robot))
     return tuple(build_layer(config, layer, rng=np.random.default_rng(0)) for layer in ("planner", "wbc", "sim"))
+
+
+def replay(robot: str, qp_solver: str, initial_state, plan, recorded) -> dict:
+    """A fresh controller with ``qp_solver`` stepped through the ``recorded``
+    ``(state, tick, time)`` in order: step times [s], torques, fallbacks."""
+    wbc = build_layer(config_from_dict(stack_data(robot, qp_solver=qp_solver)), "wbc", rng=np.random.default_rng(0))
+    wbc.reset(initial_state=initial_state)
+    times, torques = [], []
+    for state, tick, now in recorded:
+        mpc = constant_mpc(state, wbc, tick)
+        began = time.perf_counter()
+        command = wbc.step(state, plan, mpc, tick=tick, time=now)
+        times.append(time.perf_counter() - began)
+        torques.append(command.joint_torques)
+    return {"times": times, "torques": np.array(torques), "fallbacks": wbc.fallback_count}
+
+
+def compare_solvers(robot: str, solvers: list[str], initial_state, plan, recorded, *, timed_from: int) -> dict:
+    """Each solver's replay of the same states: step time and torque difference
+    to ``proxsuite``, over the steps from ``timed_from`` on."""
+    names = ["proxsuite", *(name for name in solvers if name != "proxsuite")]
+    runs = {name: replay(robot, name, initial_state, plan, recorded) for name in names}
+    reference = runs["proxsuite"]["torques"][timed_from:]
+    return {
+        name: {
+            **stats_us(run["times"][timed_from:]),
+            "max_torque_difference_Nm": float(np.abs(run["torques"][timed_from:] - reference).max()),
+            "fallbacks": run["fallbacks"],
+        }
+        for name, run in runs.items()
+    }
+
+
+def print_solver_table(robot: str, table: dict) -> None:
+    print(f"\n{robot}: QP solvers on the same {next(iter(table.values()))['n']} recorded states", file=sys.stderr)
+    print(f"{'qp_solver':<12} {'median [µs]':>12} {'p95 [µs]':>10} {'max |Δτ| [N m]':>15} {'fallbacks':>9}", file=sys.stderr)
+    for name, row in table.items():
+        print(
+            f"{name:<12} {row['median_us']:>12.0f} {row['p95_us']:>10.0f} "
+            f"{row['max_torque_difference_Nm']:>15.2e} {row['fallbacks']:>9}",
+            file=sys.stderr,
+        )
 
 
 def constant_mpc(state, wbc, tick: int) -> MpcSolution:
@@ -157,16 +207,21 @@ def main() -> int:
     parser.add_argument("--robot", default="aliengo")
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--settle", type=float, default=0.2, help="[s] of closed loop before timing")
+    parser.add_argument(
+        "--solvers", nargs="*", default=None, help="qpsolvers solvers to compare (default: all installed)"
+    )
+    parser.add_argument("--no-placo", action="store_true", help="skip placo's DynamicsSolver")
     args = parser.parse_args()
 
     planner, wbc, sim = build(args.robot)
     state = sim.reset()
     planner.reset(initial_state=state)
     wbc.reset(initial_state=state)
+    initial_state = state
     plan = planner.step(state, tick=0, time=0.0)
     ratio = sim.period_ticks and wbc.dt / sim.model.opt.timestep
     ratio = int(round(ratio))
-    ours, model_update, states, iterations = [], [], [], []
+    ours, model_update, states, iterations, recorded = [], [], [], [], []
     settle_ticks = int(args.settle / wbc.dt)
     command = None
     for k in range(settle_ticks + args.steps):
@@ -176,6 +231,7 @@ def main() -> int:
         began = time.perf_counter()
         command = wbc.step(state, plan, mpc, tick=tick, time=now)
         elapsed = time.perf_counter() - began
+        recorded.append((state, tick, now))
         if k >= settle_ticks:
             ours.append(elapsed)
             iterations.append(wbc.last_iterations)
@@ -195,6 +251,17 @@ def main() -> int:
         "fallbacks": wbc.fallback_count,
         "fell": bool(state.fallen),
     }
+    from layered_locomotion.wbc.qp_backends import installed_qpsolvers
+
+    solvers = list(installed_qpsolvers()) if args.solvers is None else args.solvers
+    # Every solver replays the whole loop (the settling ticks too, so warm starts
+    # match the closed loop's); only the timed ticks count.
+    table = compare_solvers(args.robot, solvers, initial_state, plan, recorded, timed_from=settle_ticks)
+    result["qp_solvers"] = table
+    print_solver_table(args.robot, table)
+    if args.no_placo:
+        print(json.dumps(result, indent=2))
+        return 0
     try:
         # placo prints its model loading to the C-level stdout: send it to stderr, keep stdout JSON.
         sys.stdout.flush()

@@ -59,11 +59,11 @@ def test_commanded_heading_reaches_the_base_orientation_task(yaw_rate):
         for offset in (0.0, 0.015):
             wbc.step(state, plan, _still_mpc(state, wbc.robot.corners(), tick=tick), tick=tick, time=time + offset)
             heading = yaw_rate * max(time + offset - start, 0.0)
-            reference = wbc.base_task.reference
+            reference = wbc.task("base_orientation").orientation
             assert math.remainder(yaw_of(reference) - heading, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
             assert np.allclose(reference[:, 2], [0.0, 0.0, 1.0])  # upright
             rate = yaw_rate if time + offset >= start else 0.0
-            np.testing.assert_allclose(wbc.base_task.angular_velocity, [0.0, 0.0, rate])
+            np.testing.assert_allclose(wbc.task("base_orientation").angular_velocity, [0.0, 0.0, rate])
     assert wbc.fallback_count == 0
 
 
@@ -76,35 +76,18 @@ def test_base_orientation_task_targets_the_reference_rate():
     q, v = wbc.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
     terms = wbc.terms_builder.compute(q, v)
     task = BaseOrientationTask(weight=1.0, kp=0.0, kd=20.0)
-    task.reference = terms.base_rotation
     layout = VariableLayout(nv=wbc.nv, stance=(), corner_counts=())
-    _, still, _ = task.residual(terms, layout)
-    task.angular_velocity = np.array([0.0, 0.0, 0.2])
-    _, turning, _ = task.residual(terms, layout)
+    task.set_target(orientation=terms.base_rotation, angular_velocity=np.zeros(3))
+    still = task.objective(terms, layout).b
+    task.set_target(orientation=terms.base_rotation, angular_velocity=np.array([0.0, 0.0, 0.2]))
+    turning = task.objective(terms, layout).b
     np.testing.assert_allclose(turning - still, [0.0, 0.0, 20.0 * 0.2])
-
-
-class _Pitched:
-    """A CoM trajectory with a heading and a pitch (as the gait planner's on stairs)."""
-
-    def __init__(self, trajectory, pitch: float) -> None:
-        self.trajectory, self.pitch = trajectory, pitch
-
-    def sample(self, times):
-        return self.trajectory.sample(times)
-
-    def heading_at(self, time):
-        return self.trajectory.heading_at(time)
-
-    def yaw_rate_at(self, time):
-        return self.trajectory.yaw_rate_at(time)
-
-    def pitch_at(self, time):
-        return self.pitch
 
 
 def test_planned_pitch_reaches_the_base_orientation_task():
     from dataclasses import replace
+
+    from layered_locomotion.planning.velocity_reference import HeightProfile, VelocityCommandTrajectory
 
     config = load_config(FLAT, overrides=["planner.yaw_rate=0.2"])
     rng = np.random.default_rng(0)
@@ -114,9 +97,20 @@ def test_planned_pitch_reaches_the_base_orientation_task():
     wbc.reset(initial_state=state)
     plan = planner.step(state, tick=2000, time=2.0)
     assert plan.com_trajectory.pitch_at(2.0) == 0.0  # flat ground: level
-    tilted = replace(plan, com_trajectory=_Pitched(plan.com_trajectory, 0.15))
+    # The same trajectory with a constant pitch profile (as the gait planner's on stairs).
+    trajectory = plan.com_trajectory
+    pitched = VelocityCommandTrajectory(
+        start_time=trajectory.start_time,
+        origin=trajectory.origin,
+        heading=trajectory.heading,
+        body_velocity=(trajectory.vx, trajectory.vy),
+        yaw_rate=trajectory.yaw_rate,
+        height=trajectory.height,
+        pitch=HeightProfile.constant(0.15),
+    )
+    tilted = replace(plan, com_trajectory=pitched)
     wbc.step(state, tilted, _still_mpc(state, wbc.robot.corners(), tick=2000), tick=2000, time=2.0)
-    reference = wbc.base_task.reference
+    reference = wbc.task("base_orientation").orientation
     yaw = 0.2 * 1.5
     assert math.remainder(yaw_of(reference) - yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
     forward = reference[:, 0]  # the body's x axis: along the heading, tilted nose down by the pitch

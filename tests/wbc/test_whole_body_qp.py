@@ -152,10 +152,10 @@ def _stepped(robot: str, **wbc_options):
 
 @pytest.mark.parametrize("robot", ["aliengo", robot_param("ergocub")])
 def test_fast_cost_assembly_equals_the_sum_of_tasks(robot):
-    from layered_locomotion.messages import ContactPhase
+    from layered_locomotion.messages import ContactPhase, SwingSample
     from layered_locomotion.wbc.qp_tasks import Task
 
-    wbc, plan, terms = _stepped(robot, weights={"force_tangential": 2e-3})
+    wbc, plan, terms = _stepped(robot, tasks={"contact_force": {"tangential_weight": 2e-3}})
     stance = tuple(wbc.robot.contact_names[:-1])  # one foot swinging
     qp = wbc._stance_qp(stance)
     # Tilted planned contact frames (rebuilds the fixed parts), a swing target.
@@ -163,10 +163,12 @@ def test_fast_cost_assembly_equals_the_sum_of_tasks(robot):
         ContactPhase(0.0, 1.0, np.zeros(3), _rotation_about([1.0, 0.5 * i, 0.2], 0.1 + 0.05 * i))
         for i in range(len(stance))
     )
-    qp.set_contact_frames(phases, wbc.force_task, wbc.fixed_tasks)
+    assert qp.set_contact_frames(phases)
     rng = np.random.default_rng(1)
-    wbc.force_task.targets = rng.normal(scale=50.0, size=(len(wbc.force_task.rotations), 3))
-    wbc.swing_task.targets = {wbc.robot.contact_names[-1]: tuple(rng.normal(size=(3, 3)))}
+    force_task = wbc.task("contact_force")
+    force_task.set_target(forces=rng.normal(scale=50.0, size=(len(qp.corner_rotations), 3)), rotations=qp.corner_rotations)
+    wbc.task("swing_foot").set_target(targets={wbc.robot.contact_names[-1]: SwingSample(*rng.normal(size=(3, 3)))})
+    qp.rebuild_fixed_hessian(wbc.fixed_tasks)
     wbc._fill_cost(terms, qp)
     hessian, gradient = np.zeros_like(qp.problem.hessian), np.zeros_like(qp.problem.gradient)
     for task in wbc.tasks:
@@ -178,7 +180,7 @@ def test_fast_cost_assembly_equals_the_sum_of_tasks(robot):
     from layered_locomotion.centroidal.friction import linearized_cone
 
     nv = wbc.nv
-    for k, rotation in enumerate(wbc.force_task.rotations):
+    for k, rotation in enumerate(force_task.rotations):
         block = qp.problem.in_matrix[5 * k : 5 * k + 5, nv + 3 * k : nv + 3 * k + 3]
         assert np.allclose(block[:4], linearized_cone(wbc.mu)[:4] @ rotation.T)
         assert np.allclose(block[4], rotation[:, 2])
@@ -201,7 +203,7 @@ def test_solution_satisfies_the_dynamics_and_holds_the_contacts(robot):
         contact = terms.contact(name)
         rows = 3 if len(wbc.robot.corners()[name]) == 1 else 6
         acceleration = contact.jacobian[:rows] @ wbc.last_accelerations + contact.drift[:rows]
-        wanted = -wbc.config.gains.contact_kd * contact.velocity[:rows]
+        wanted = -wbc.config.held_contacts.kd * contact.velocity[:rows]
         assert np.allclose(acceleration, wanted, atol=1e-5)
 
 
@@ -231,19 +233,21 @@ def test_robot_terms_match_pinocchio_references(robot):
 
 @pytest.mark.parametrize("airborne", [1, "all"])
 def test_fewer_stance_contacts_and_flight_solve(airborne):
-    from types import SimpleNamespace
+    from dataclasses import replace
+
+    from layered_locomotion.messages import ContactPhase, ContactPlan
 
     sim, planner, wbc, state = layers("g1")  # flat feet with corners, from pip packages
     plan = planner.step(state, tick=0, time=0.0)
     names = wbc.robot.contact_names if airborne == "all" else wbc.robot.contact_names[:airborne]
-
-    def active_phase(name, time):
-        return None if name in names else plan.contact_plan.active_phase(name, time)
-
-    contact_plan = SimpleNamespace(active_phase=active_phase, is_active=lambda n, t: active_phase(n, t) is not None)
-    partial = SimpleNamespace(contact_plan=contact_plan, swing_trajectories=None)
+    # The same plan with the airborne feet's phases starting later: they are not in stance at t = 0.
+    phases = {
+        name: tuple(ContactPhase(1.0, 2.0, p.position, p.rotation) for p in stages) if name in names else stages
+        for name, stages in plan.contact_plan.phases.items()
+    }
+    airborne_plan = replace(plan, contact_plan=ContactPlan(phases=phases, corners=plan.contact_plan.corners))
     mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=weight_share(wbc))
-    command = wbc.step(state, partial, mpc, tick=0, time=0.0)
+    command = wbc.step(state, airborne_plan, mpc, tick=0, time=0.0)
     assert wbc.last_status == "PROXQP_SOLVED" and wbc.fallback_count == 0
     assert set(wbc.last_forces) == set(wbc.robot.contact_names) - set(names)
     assert not any(command.contacts_active[n] for n in names)

@@ -156,15 +156,21 @@ class QpsolversQp(QpBackend):
         self.solver = solver
         self.options = dict(options)
         self._qpsolvers = qpsolvers
+        # A solver that takes only sparse matrices gets them as CSC (qpsolvers would convert, with a warning).
+        self._sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
 
     def solve(self, problem: QpProblem) -> QpResult:
         qpsolvers = self._qpsolvers
         # l ≤ C x ≤ u as G x ≤ h: every bound is finite (see the controller).
         inequalities = np.concatenate([problem.in_matrix, -problem.in_matrix])
         bounds = np.concatenate([problem.in_upper, -problem.in_lower])
-        qp = qpsolvers.Problem(
-            problem.hessian, problem.gradient, inequalities, bounds, problem.eq_matrix, problem.eq_vector
-        )
+        matrices = (problem.hessian, inequalities, problem.eq_matrix)
+        if self._sparse:
+            from scipy import sparse
+
+            matrices = tuple(sparse.csc_matrix(m) for m in matrices)
+        hessian, inequalities, equalities = matrices
+        qp = qpsolvers.Problem(hessian, problem.gradient, inequalities, bounds, equalities, problem.eq_vector)
         solution = qpsolvers.solve_problem(qp, solver=self.solver, **self.options)
         x = solution.x
         if not solution.found or x is None or not np.all(np.isfinite(x)):
