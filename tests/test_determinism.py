@@ -45,7 +45,7 @@ def test_two_processes_give_bit_identical_time_series(tmp_path):
 def test_the_whole_body_qp_does_not_depend_on_memory_alignment():
     # The same QP solved by solvers whose buffers land at different addresses:
     # ProxSuite's AVX builds give two different last bits here; its portable one does not.
-    from layered_locomotion.wbc.qp_controller import proxsuite
+    from layered_locomotion.wbc.qp_backends import proxsuite
 
     rng = np.random.default_rng(1)
     n, n_eq, n_in = 42, 18, 40
