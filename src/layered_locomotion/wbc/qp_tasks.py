@@ -136,9 +136,12 @@ class Task(ABC):
     def follow(self, references: TaskReferences) -> None:
         """Take this task's target from ``references`` (default: the target is fixed)."""
 
-    def pd_acceleration(self, error, velocity_error, feedforward=0.0):
+    def pd_acceleration(
+        self, error: np.ndarray, velocity_error: np.ndarray, *, feedforward: np.ndarray | float = 0.0
+    ) -> np.ndarray:
         """``feedforward + kp error + kd velocity_error``: the reference
-        acceleration of a PD on ``error`` (same units as ``feedforward``·s²)."""
+        acceleration of a PD on ``error`` [m or rad] and ``velocity_error``
+        [m/s or rad/s], with the feed-forward acceleration [m/s² or rad/s²]."""
         return feedforward + self.kp * error + self.kd * velocity_error
 
     def add_to(self, hessian: np.ndarray, gradient: np.ndarray, terms: RobotTerms, layout: VariableLayout) -> None:
@@ -334,7 +337,9 @@ class MomentumTask(AccelerationTask):
         """``ḣ*`` [N, N m], (6,)."""
         feedforward = self._total_force / self.mass + GRAVITY
         com_velocity = terms.momentum[:3] / self.mass
-        linear = self.mass * self.pd_acceleration(self._com - terms.com, self._velocity - com_velocity, feedforward)
+        linear = self.mass * self.pd_acceleration(
+            self._com - terms.com, self._velocity - com_velocity, feedforward=feedforward
+        )
         angular = self.angular_kd * (self._angular_momentum - terms.momentum[3:])
         return np.concatenate([linear, angular])
 
@@ -410,7 +415,7 @@ class SwingFootTask(AccelerationTask):
             desired = self.pd_acceleration(
                 np.asarray(position) - contact.position,
                 np.asarray(velocity) - contact.velocity[:3],
-                np.asarray(acceleration),
+                feedforward=np.asarray(acceleration),
             )
             rows_a.append(contact.jacobian[:3])
             rows_b.append(desired - contact.drift[:3])
