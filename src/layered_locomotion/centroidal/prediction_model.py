@@ -57,15 +57,12 @@ class OrientationReference(NamedTuple):
 
 
 def orientation_reference(com_trajectory: Any, times: np.ndarray) -> OrientationReference:
-    """Sample the heading, yaw rate and pitch of a CoM trajectory at ``times`` [s]."""
-    heading_at = getattr(com_trajectory, "heading_at", None)
-    yaw_rate_at = getattr(com_trajectory, "yaw_rate_at", None)
-    pitch_at = getattr(com_trajectory, "pitch_at", None)
-    n = len(times)
+    """Sample the heading, yaw rate and pitch of a ``ComTrajectory`` at ``times`` [s]."""
+    headings = [com_trajectory.heading_at(t) for t in times]
     return OrientationReference(
-        heading=None if heading_at is None else np.array([heading_at(t) for t in times], float),
-        yaw_rate=np.zeros(n) if yaw_rate_at is None else np.array([yaw_rate_at(t) for t in times], float),
-        pitch=np.zeros(n) if pitch_at is None else np.array([pitch_at(t) for t in times], float),
+        heading=None if any(h is None for h in headings) else np.array(headings, float),
+        yaw_rate=np.array([com_trajectory.yaw_rate_at(t) for t in times], float),
+        pitch=np.array([com_trajectory.pitch_at(t) for t in times], float),
     )
 
 
