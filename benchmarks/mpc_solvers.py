@@ -14,7 +14,8 @@
    constraint holds to ``mpc.feasibility_tolerance``), ``max_violation``
    (largest constraint residual, problem units), ``cost_gap_rel_max`` and
    ``_p99`` (relative to IPOPT's optimum on the knot formulation; over the
-   problems both solved), iterations.
+   problems both solved), iterations, ``lyapunov_violated_fraction`` (share of
+   calls whose applied solution has V̇ > 1e-6 at the first knot).
 
     taskset -c 1 python benchmarks/mpc_solvers.py --json mpc_solvers.json
 
@@ -47,6 +48,7 @@ SOLVERS: dict[str, list[str]] = {
                            "mpc.sqp.hessian=gauss_newton", "mpc.sqp.tolerance=1e-6", "mpc.sqp.max_iterations=1"],
     "sqp_dense": [*FAST, "mpc.solver=sqp", "mpc.sqp.max_iterations=20"],
     "sqp_dense_3": [*FAST, "mpc.solver=sqp", "mpc.sqp.max_iterations=3"],
+    "sqp_dense_3_no_restore": [*FAST, "mpc.solver=sqp", "mpc.sqp.max_iterations=3", "mpc.sqp.restore_feasibility=false"],
     "sqp_rti_dense": [*FAST, "mpc.solver=sqp_rti", "mpc.sqp.max_iterations=1"],
 }
 DEFAULT_FAST_SOLVER = "sqp_dense"
@@ -86,15 +88,17 @@ def replay(config_path: str, overrides: list[str], calls: list[tuple]) -> dict[s
     rows = []
     for state, plan, tick, now in calls:
         try:
-            stats = mpc.solve(state, plan, tick=tick, time=now).stats
-            rows.append((stats.solve_time_s * 1e3, stats.success, stats.max_violation, stats.cost, stats.iterations))
+            solution = mpc.solve(state, plan, tick=tick, time=now)
+            stats = solution.stats
+            rows.append((stats.solve_time_s * 1e3, stats.success, stats.max_violation, stats.cost, stats.iterations,
+                         solution.diagnostics["lyapunov_rate"]))
         except SolverError:
-            rows.append((np.nan, False, np.nan, np.nan, 0))
+            rows.append((np.nan, False, np.nan, np.nan, 0, np.nan))
     return {"mpc": mpc, "rows": np.array(rows, dtype=float)}
 
 
 def summarise(rows: np.ndarray, reference: np.ndarray | None) -> dict[str, Any]:
-    times, success, violation, cost, iterations = rows.T
+    times, success, violation, cost, iterations, lyapunov_rate = rows.T
     solved = np.isfinite(times)
     out: dict[str, Any] = {
         "median_ms": float(np.median(times[solved])) if solved.any() else None,
@@ -103,6 +107,8 @@ def summarise(rows: np.ndarray, reference: np.ndarray | None) -> dict[str, Any]:
         "failures": int(np.sum(~solved)),
         "max_violation": float(np.nanmax(violation)) if solved.any() else None,
         "iterations_median": float(np.median(iterations[solved])) if solved.any() else None,
+        # eq. 17 at the first knot on the applied solution (every variant, as logged in closed loop)
+        "lyapunov_violated_fraction": float(np.mean(lyapunov_rate[solved] > 1e-6)) if solved.any() else None,
     }
     if reference is not None:
         both = solved & np.isfinite(reference)
@@ -155,7 +161,8 @@ def main() -> None:
             summary = entry["solvers"][solver]
             print(f"  {solver:20s} median {summary['median_ms']:8.2f} ms  p99 {summary['p99_ms']:8.2f} ms  "
                   f"converged {summary['converged_fraction']:.3f}  max violation {summary['max_violation']:.1e}  "
-                  f"cost gap max {summary.get('cost_gap_rel_max') or 0:.1e}", flush=True)
+                  f"cost gap max {summary.get('cost_gap_rel_max') or 0:.1e}  "
+                  f"V̇ > 0 {summary['lyapunov_violated_fraction']:.3f}", flush=True)
         output["problems"][name] = entry
     output["load_average_end"] = os.getloadavg()
     if args.json:
