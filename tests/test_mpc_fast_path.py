@@ -274,3 +274,21 @@ def test_restoration_step_repairs_an_unconverged_call_without_calling_it_converg
     for family in ("friction_cone", "contact_box", "slack_bounds"):
         assert restored.stats.violations[family] <= 1e-9
     assert restored.diagnostics["lyapunov_rate"] <= TOLERANCE
+
+
+def test_reset_forgets_the_warm_start_state(problem):
+    """After ``reset`` a sequence of calls gives the same results as on a fresh
+    MPC: the SQP's multipliers, the QP's active set and the convexifier's ρ
+    from earlier calls are gone."""
+    plan, state, time = problem
+    mpc = build_reduced_mpc("stable", horizon_knots=12, **{**FAST, "sqp": {**FAST["sqp"], "max_iterations": 2}})
+
+    def sequence():
+        mpc.reset(initial_state=state)
+        return [mpc.solve(state, plan, tick=state.tick + k, time=time + 0.01 * k) for k in range(3)]
+
+    first, second = sequence(), sequence()
+    for a, b in zip(first, second):
+        assert a.stats.iterations == b.stats.iterations
+        for name in a.corner_forces:
+            np.testing.assert_array_equal(a.corner_forces[name], b.corner_forces[name])

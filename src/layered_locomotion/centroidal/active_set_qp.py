@@ -82,6 +82,9 @@ class ActiveSetQp(QpBackend):
         upper = candidates[(push > 0) & np.isfinite(uba[candidates])]
         return [(int(r), LOWER) for r in lower] + [(int(r), UPPER) for r in upper]
 
+    def reset(self) -> None:
+        self._previous = []
+
     def solve(self, *, h: np.ndarray, g: np.ndarray, a: np.ndarray, lba: np.ndarray, uba: np.ndarray,
               lam_a0: np.ndarray | None = None, factor: np.ndarray | None = None) -> QpResult:
         """Solve; ``factor``: the lower Cholesky factor of ``h`` when known."""

@@ -236,6 +236,10 @@ class Convexifier:
         self._first_rho = 0
         self.last_mode = ""
 
+    def reset(self) -> None:
+        """Start the ρ search from its smallest value again."""
+        self._first_rho = 0
+
     def __call__(
         self, data: DenseQpData, *, lam: np.ndarray, lower: np.ndarray, upper: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:

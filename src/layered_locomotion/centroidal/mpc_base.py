@@ -129,6 +129,7 @@ class OcpMpc(CentroidalMpc):
     def reset(self, *, initial_state: RobotState) -> None:
         super().reset(initial_state=initial_state)
         self._last_result = None
+        self.nlp.reset()
 
     def knot_times(self, time: float) -> np.ndarray:
         return time + self.knot_dt * np.arange(self.horizon + 1)

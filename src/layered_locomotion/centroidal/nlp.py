@@ -353,6 +353,12 @@ class CompiledNlp:
         }
         return cost, violations, outputs
 
+    def reset(self) -> None:
+        """Forget the solver's warm-start state (SQP multipliers, QP active
+        sets); ``nlpsol`` solvers keep none between calls."""
+        if self.sqp is not None:
+            self.sqp.reset()
+
     def solve(
         self,
         parameters: Mapping[str, Any],

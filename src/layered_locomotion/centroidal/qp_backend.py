@@ -118,6 +118,9 @@ class QpBackend(ABC):
         from (``warm_start`` backends); ``factor``: the lower Cholesky factor of
         ``h`` when the caller has it (``dense`` backends may use it)."""
 
+    def reset(self) -> None:
+        """Forget what earlier solves left for warm starts (default: nothing kept)."""
+
 
 def qp_backend(name: str) -> type[QpBackend]:
     """The backend class registered as ``name``.

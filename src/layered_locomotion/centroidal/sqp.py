@@ -183,6 +183,14 @@ class SqpSolver:
         self._qp = backend.create(shape, name=name, options=settings.qp_options)
         self._lam_qp = np.zeros(layout.n_rows)
 
+    def reset(self) -> None:
+        """Forget the multipliers, factorisation and active sets of earlier
+        calls: the next call behaves as the first one after construction."""
+        self._lam_qp = np.zeros(self.layout.n_rows)
+        self._factor = None
+        self._qp.reset()
+        self._convexify.reset()
+
     # ------------------------------------------------------------------ solve
 
     def solve(
