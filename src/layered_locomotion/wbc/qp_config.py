@@ -7,7 +7,7 @@ Each least-squares task has a config class here that builds its task
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, NonNegativeFloat, PositiveFloat, PositiveInt, field_validator, model_validator
@@ -83,47 +83,48 @@ class MomentumTaskConfig(TaskConfig):
         )
 
 
-class BaseOrientationTaskConfig(TaskConfig):
-    """Base orientation at the plan's heading, yaw rate and pitch.
+class PdTaskConfig(TaskConfig):
+    """A task with a weight and PD gains; ``task`` names its class in
+    :mod:`.qp_tasks`.
 
     Attributes:
-        weight: [s⁴/rad²]. kp: [1/s²]. kd: [1/s].
+        weight: the task's weight. kp: [1/s²]. kd: [1/s].
     """
 
+    task: ClassVar[str]
+    weight: NonNegativeFloat
+    kp: NonNegativeFloat
+    kd: NonNegativeFloat
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc import qp_tasks
+
+        return getattr(qp_tasks, self.task)(weight=self.weight, kp=self.kp, kd=self.kd)
+
+
+class BaseOrientationTaskConfig(PdTaskConfig):
+    """Base orientation at the plan's heading, yaw rate and pitch
+    (``weight`` [s⁴/rad²])."""
+
+    task: ClassVar[str] = "BaseOrientationTask"
     weight: NonNegativeFloat = 10.0
     kp: NonNegativeFloat = 100.0
     kd: NonNegativeFloat = 20.0
 
-    def build(self, *, mass, nominal_joint_positions):
-        from layered_locomotion.wbc.qp_tasks import BaseOrientationTask
 
-        return BaseOrientationTask(weight=self.weight, kp=self.kp, kd=self.kd)
+class SwingFootTaskConfig(PdTaskConfig):
+    """Swinging feet along the plan's swing trajectories (``weight`` [s⁴/m²])."""
 
-
-class SwingFootTaskConfig(TaskConfig):
-    """Swinging feet along the plan's swing trajectories.
-
-    Attributes:
-        weight: [s⁴/m²]. kp: [1/s²]. kd: [1/s].
-    """
-
+    task: ClassVar[str] = "SwingFootTask"
     weight: NonNegativeFloat = 10.0
     kp: NonNegativeFloat = 400.0
     kd: NonNegativeFloat = 40.0
 
-    def build(self, *, mass, nominal_joint_positions):
-        from layered_locomotion.wbc.qp_tasks import SwingFootTask
 
-        return SwingFootTask(weight=self.weight, kp=self.kp, kd=self.kd)
+class PostureTaskConfig(PdTaskConfig):
+    """Joint accelerations towards the robot's nominal posture (``weight`` [s⁴/rad²])."""
 
-
-class PostureTaskConfig(TaskConfig):
-    """Joint accelerations towards the robot's nominal posture.
-
-    Attributes:
-        weight: [s⁴/rad²]. kp: [1/s²]. kd: [1/s].
-    """
-
+    task: ClassVar[str] = "PostureTask"
     weight: NonNegativeFloat = 1e-1
     kp: NonNegativeFloat = 50.0
     kd: NonNegativeFloat = 14.0
