@@ -245,7 +245,8 @@ class SqpSolver:
             x += step
             self._lam_qp = lam_qp
             lam = self.layout.duals_from_qp(lam_qp)
-            if np.max(np.abs(step), initial=0.0) <= settings.tolerance:
+            last_step = float(np.max(np.abs(step), initial=0.0))
+            if last_step <= settings.tolerance:
                 violation = accepted[1] if accepted is not None else self._violation(x, p)[1]
                 if violation <= self.feasibility_tolerance:
                     status = "converged"
@@ -255,7 +256,13 @@ class SqpSolver:
                 and violation > self.feasibility_tolerance):
             restored = self._restore(x, p, h=h, a=a)
             if restored is not None:
+                correction = float(np.max(np.abs(restored[0] - x), initial=0.0))
                 x, (cost, violation) = restored
+                # The last step and the restoration were both within the step
+                # tolerance and the point is feasible: the convergence test holds.
+                if (violation <= self.feasibility_tolerance and last_step <= settings.tolerance
+                        and correction <= settings.tolerance):
+                    status = "converged"
         if status != "converged" and settings.max_iterations > 1 and settings.require_convergence:
             raise SolverError(
                 f"not converged in {settings.max_iterations} iterations", problem=self.name, status="max_iterations"
