@@ -137,24 +137,7 @@ def test_sampled_ranges():
     assert (0.1, 0.3) == table1.FORWARD_SPEED_RANGE and (0.05, 0.10) == table1.RISE_RANGE
 
 
-def test_pyramid_placement_rule():
-    slow = table1.TrialSample(forward_speed=0.1, yaw_rate=0.0, rise=0.07, go=0.5)
-    terrain, mode = table1.pyramid_stairs(slow, duration_s=5.0, start_time_s=0.5)
-    assert mode == "onto" and terrain["levels"] == table1.MIN_LEVELS
-    fast = table1.TrialSample(forward_speed=0.3, yaw_rate=0.0, rise=0.07, go=0.5)
-    terrain, mode = table1.pyramid_stairs(fast, duration_s=12.0, start_time_s=0.5)
-    assert mode == "over"
-    # distance 3.45 m: 0.45 + 0.6 + 0.3 + 2 (L - 1) 0.5 <= 3.45  ->  L = 3
-    assert terrain["levels"] == 3
-    for sample in (slow, fast, table1.sample_trial(3)):
-        for duration in (2.0, 5.0, 30.0):
-            terrain, mode = table1.pyramid_stairs(sample, duration_s=duration, start_time_s=0.5)
-            half = terrain["top_size"] / 2 + (terrain["levels"] - 1) * terrain["go"]
-            assert terrain["center"][0] - half == pytest.approx(table1.FIRST_RISER_X)  # first riser, ahead
-            assert table1.MIN_LEVELS <= terrain["levels"] <= table1.MAX_LEVELS
-            if mode == "over":  # the far riser is within the commanded distance, with the margin
-                far = table1.FIRST_RISER_X + 2 * half
-                assert far + table1.CROSS_MARGIN <= sample.forward_speed * (duration - 0.5) + 1e-12
+# The pyramid's placement on the commanded path: tests/test_stairs.py.
 
 
 def test_trial_config_applies_the_sample(base_config):
@@ -168,7 +151,7 @@ def test_trial_config_applies_the_sample(base_config):
     assert config.planner.forward_speed == sample.forward_speed and config.planner.yaw_rate == sample.yaw_rate
     assert config.scenario.payload.mass == 10.0 and config.scenario.payload.body is None
     assert config.scenario.terrain.kind == "pyramid_stairs" and config.scenario.terrain.rise == sample.rise
-    assert config.schedule.duration_s == 2.0 and sampled["terrain_params"]["mode"] in ("onto", "over")
+    assert config.schedule.duration_s == sampled["duration_s"] > 2.0  # long enough to cross the pyramid
     flat = table1.make_specs(trials=1, seed=0, payloads=[0], terrains=["flat"], variants=["stable"])[0]
     config, _, sampled = table1.trial_config(table1.TrialJob(flat, settings))
     assert config.scenario.payload is None and config.scenario.terrain.kind == "flat"

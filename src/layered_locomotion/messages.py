@@ -15,7 +15,7 @@ import math
 from fractions import Fraction
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -194,6 +194,22 @@ class CentroidalState:
             object.__setattr__(self, name, _frozen_array(getattr(self, name), shape=(3,)))
 
 
+class FallCause(NamedTuple):
+    """What ended a run as a fall.
+
+    Attributes:
+        time: simulated time of the measurement that reported the fall [s].
+        kind: ``"contact"`` (a robot geom that may not touch the ground did),
+            ``"sunk"`` (the CoM came down towards the feet) or ``"non_finite"``.
+        bodies: for a contact, the robot's body and the ground's geom (or its
+            body when unnamed), e.g. ``("RL_calf", "step 3")``; else ``None``.
+    """
+
+    time: float
+    kind: str
+    bodies: tuple[str, str] | None = None
+
+
 @dataclass(frozen=True)
 class RobotState:
     """What a simulation backend measures.
@@ -211,6 +227,7 @@ class RobotState:
         fallen: a non-foot body touched the ground.
         contact_forces: contact name -> total force the ground exerts on the
             contact [N], world frame, when the backend measures it.
+        fall_cause: what made ``fallen`` true, when the backend says.
     """
 
     tick: int
@@ -224,6 +241,7 @@ class RobotState:
     qvel: np.ndarray | None = None
     fallen: bool = False
     contact_forces: Mapping[str, np.ndarray] | None = None
+    fall_cause: FallCause | None = None
 
     @property
     def com_velocity(self) -> np.ndarray:

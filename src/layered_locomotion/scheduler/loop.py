@@ -47,7 +47,7 @@ from layered_locomotion.interfaces import (
     TrajectoryPlanner,
     WholeBodyController,
 )
-from layered_locomotion.messages import RobotState, WbcCommand
+from layered_locomotion.messages import FallCause, RobotState, WbcCommand
 from layered_locomotion.registry import LAYERS
 from layered_locomotion.scheduler.faults import FaultInjector
 from layered_locomotion.scheduler.holds import Hold
@@ -85,6 +85,8 @@ class RunResult:
             ``mjWARN_BADQACC``).
         mpc_solves: one row per MPC call: residuals, convergence and the
             stability quantities (:mod:`~layered_locomotion.scheduler.mpc_solves`).
+        fall_cause: what the simulator said made the first fall (``None``: no
+            fall, or a simulator that does not say).
     """
 
     success: bool
@@ -102,6 +104,7 @@ class RunResult:
     injected_failures: dict[str, int] = field(default_factory=dict)
     held_measurements: dict[str, int] = field(default_factory=dict)
     sim_warnings: dict[str, int] = field(default_factory=dict)
+    fall_cause: FallCause | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -198,6 +201,7 @@ class Stack:
         mpc_solves = MpcSolveLog()
         error: str | None = None
         fell = False
+        fall_cause: FallCause | None = None
         tick = 0
         n_ticks = schedule.n_ticks
         start = wall.perf_counter()
@@ -296,6 +300,8 @@ class Stack:
                     state = faults.measure(truth)
                     recorder.record(truth, plan_hold.value, mpc_hold.value, command)
                     if truth.fallen:
+                        if not fell:
+                            fall_cause = truth.fall_cause
                         fell = True
                         if stop_on_fall:
                             tick += 1
@@ -335,6 +341,7 @@ class Stack:
             injected_failures=injected,
             held_measurements=held,
             sim_warnings=sim_warnings,
+            fall_cause=fall_cause,
         )
 
     def _mpc_worker(self) -> LayerWorker:

@@ -38,7 +38,7 @@ from layered_locomotion.config.robot import ModelRobot
 from layered_locomotion.config.scenario import PushConfig
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.sim import SimulationBackend
-from layered_locomotion.messages import CentroidalState, PlannerOutput, RobotState, WbcCommand
+from layered_locomotion.messages import CentroidalState, FallCause, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.sim import mujoco_scene_builder as scene
 from layered_locomotion.sim.mujoco_config import MujocoSimConfig
 from layered_locomotion.terrain import terrain_rng
@@ -261,15 +261,15 @@ class MujocoSimulator(SimulationBackend):
         forces, _, _ = self._ground_contacts()
         return dict(zip(self.robot.contact_names, forces))
 
-    def _ground_contacts(self) -> tuple[np.ndarray, np.ndarray, bool]:
+    def _ground_contacts(self) -> tuple[np.ndarray, np.ndarray, tuple[int, int] | None]:
         """One pass over MuJoCo's contacts with the ground: the force on each
-        foot (n_feet, 3) [N], which feet touch, and whether any other robot
-        geom does (a fall)."""
+        foot (n_feet, 3) [N], which feet touch, and the first contact of any
+        other robot geom with the ground (a fall) as (robot geom, ground geom)."""
         m, d = self.model, self.data
         n_feet = len(self.foot_geoms)
         forces = np.zeros((n_feet, 3))
         touching = [False] * n_feet
-        other = False
+        other = None
         if d.ncon == 0:
             return forces, np.array(touching), other
         # A handful of contacts: plain Python on lists beats NumPy's per-call
@@ -284,7 +284,8 @@ class MujocoSimulator(SimulationBackend):
             foot = geom_foot[geom2 if ground_first else geom1]
             # Listed up to the geoms' margin away; touching means penetrating.
             if foot == -1:
-                other = other or dist <= 0.0
+                if other is None and dist <= 0.0:
+                    other = (geom2, geom1) if ground_first else (geom1, geom2)
                 continue
             if foot < 0:
                 continue
@@ -325,12 +326,23 @@ class MujocoSimulator(SimulationBackend):
             contacts_active=dict(zip(robot.contact_names, touching.tolist())),
             qpos=qpos,
             qvel=qvel,
-            fallen=(not finite) or (self.config.fall_on_contact and other),
             contact_forces=dict(zip(robot.contact_names, forces)),
         )
-        if finite and not state.fallen and self._sunk(state):
-            state = replace(state, fallen=True)
-        return state
+        if not finite:
+            cause = FallCause(state.time, "non_finite")
+        elif self.config.fall_on_contact and other is not None:
+            cause = FallCause(state.time, "contact", self._contact_pair_names(*other))
+        elif self._sunk(state):
+            cause = FallCause(state.time, "sunk")
+        else:
+            return state
+        return replace(state, fallen=True, fall_cause=cause)
+
+    def _contact_pair_names(self, robot_geom: int, ground_geom: int) -> tuple[str, str]:
+        """The robot geom's body and the ground geom's name (its body's when unnamed)."""
+        m = self.model
+        ground = m.geom(ground_geom).name or m.body(int(m.geom_bodyid[ground_geom])).name
+        return m.body(int(m.geom_bodyid[robot_geom])).name, ground
 
     @staticmethod
     def _com_height_over_feet(state: RobotState) -> float:

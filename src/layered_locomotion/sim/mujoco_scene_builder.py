@@ -82,8 +82,9 @@ def _terrain_body(spec: mujoco.MjSpec) -> mujoco.MjsBody:
     return body if body is not None else spec.worldbody.add_body(name=TERRAIN_BODY)
 
 
-def _add_box(body: mujoco.MjsBody, *, center, half_size, friction: float, pitch: float = 0.0) -> None:
+def _add_box(body: mujoco.MjsBody, *, name: str, center, half_size, friction: float, pitch: float = 0.0) -> None:
     body.add_geom(
+        name=name,
         type=mujoco.mjtGeom.mjGEOM_BOX,
         pos=list(center),
         size=list(half_size),
@@ -96,13 +97,16 @@ def _add_box(body: mujoco.MjsBody, *, center, half_size, friction: float, pitch:
 
 
 def add_terrain(spec: mujoco.MjSpec, terrain: TerrainConfig, *, rng: np.random.Generator, friction: float) -> int:
-    """Add the terrain's boxes to ``spec`` (static body ``terrain``); return how many."""
+    """Add the terrain's boxes to ``spec`` (static body ``terrain``); return how
+    many. They are named ``step 1`` (the lowest) ... for a pyramid of stairs,
+    ``terrain box 1`` ... otherwise (a fall's cause names them)."""
     boxes = terrain_boxes(terrain, rng)
     if not boxes:
         return 0
     body = _terrain_body(spec)
-    for centre, half, pitch in boxes:
-        _add_box(body, center=centre, half_size=half, friction=friction, pitch=pitch)
+    label = "step" if terrain.kind == "pyramid_stairs" else "terrain box"
+    for index, (centre, half, pitch) in enumerate(boxes, start=1):
+        _add_box(body, name=f"{label} {index}", center=centre, half_size=half, friction=friction, pitch=pitch)
     return len(boxes)
 
 

@@ -44,7 +44,8 @@ def aggregate(
     records: Sequence[Mapping[str, Any]], *, payloads: Sequence[float], terrains: Sequence[str], variants: Sequence[str]
 ) -> list[dict[str, Any]]:
     """One entry per (payload, terrain, variant), in terrain, payload, variant
-    order: trials, success rate (fraction), CoM-z error mean (of the
+    order: trials, success rate (fraction), the stairs trials that crossed
+    their pyramid (``crossings``, ``crossed_rate``; ``None`` on flat ground), CoM-z error mean (of the
     successful trials' means), two stds — ``com_z_error_std`` across the
     successful trials' means and ``com_z_error_std_pooled`` over all their
     time samples (``None`` where a record lacks the samples) — and the
@@ -60,6 +61,7 @@ def aggregate(
                 successes = [r for r in mine if r.get("success")]
                 errors = np.array([r["com_z_error"] for r in successes if r.get("com_z_error") is not None], float)
                 pooled = _pooled_std(successes)
+                crossings = [r.get("crossed") for r in mine if r.get("crossed") is not None]
                 paper = PAPER.get((terrain, float(payload)), {}).get(variant)
                 cells.append({
                     "payload_kg": float(payload),
@@ -72,6 +74,8 @@ def aggregate(
                     "com_z_error_std": float(np.std(errors)) if len(errors) else None,
                     "com_z_error_std_pooled": pooled,
                     "exceptions": sum(1 for r in mine if r.get("exception")),
+                    "crossings": sum(bool(c) for c in crossings) if crossings else None,
+                    "crossed_rate": sum(bool(c) for c in crossings) / len(mine) if crossings else None,
                     "paper_success_rate": paper[0] / 100.0 if paper else None,
                     "paper_com_z_error_mean": paper[1] if paper else None,
                     "paper_com_z_error_std": paper[2] if paper else None,
@@ -89,3 +93,9 @@ def _pooled_std(records: Sequence[Mapping[str, Any]]) -> float | None:
     total = counts.sum()
     mean = float(counts @ means / total)
     return float(np.sqrt(max(counts @ squares / total - mean**2, 0.0)))
+
+
+def crossed_share(cells: Sequence[Mapping[str, Any]]) -> tuple[int, int]:
+    """(trials that crossed, trials) over the cells with crossings (stairs)."""
+    counted = [c for c in cells if c.get("crossings") is not None]
+    return sum(c["crossings"] for c in counted), sum(c["trials"] for c in counted)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from layered_locomotion.experiments.table1.metrics import crossed_share
+
 
 def _percent(value: float | None) -> str:
     return "—" if value is None else f"{100.0 * value:.0f}"
@@ -18,17 +20,21 @@ def _error(mean: float | None, std: float | None, pooled: float | None = None) -
 
 
 def format_table1(cells: Sequence[Mapping[str, Any]], *, variants: Sequence[str]) -> str:
-    """Table I's layout: per terrain and payload, success [%] of each variant
-    and each variant's CoM-z error mean±std [m], ours next to the paper's."""
+    """Table I's layout: per terrain and payload, success [%] of each variant,
+    the share of its trials that crossed the stairs [%] and each variant's
+    CoM-z error mean±std [m], ours next to the paper's; then the share of
+    all stairs trials that crossed."""
     by_cell = {(c["terrain"], c["payload_kg"], c["variant"]): c for c in cells}
-    groups = [("", ["terrain", "payload", "trials"]), (f"success % {'/'.join(variants)}", ["ours", "paper"])]
+    groups = [("", ["terrain", "payload", "trials"]), (f"success % {'/'.join(variants)}", ["ours", "paper"]),
+              ("crossed %", ["ours"])]
     groups += [(f"CoM-z error {variant} [m]", ["ours", "paper"]) for variant in variants]
     rows = []
     for terrain, payload in dict.fromkeys((c["terrain"], c["payload_kg"]) for c in cells):
         mine = [by_cell[(terrain, payload, v)] for v in variants]
         row = [terrain, f"{payload:g} kg", "/".join(str(c["trials"]) for c in mine),
                "/".join(_percent(c["success_rate"]) for c in mine),
-               "/".join(_percent(c["paper_success_rate"]) for c in mine)]
+               "/".join(_percent(c["paper_success_rate"]) for c in mine),
+               "/".join(_percent(c.get("crossed_rate")) for c in mine)]
         for cell in mine:
             row += [_error(cell["com_z_error_mean"], cell["com_z_error_std"], cell.get("com_z_error_std_pooled")),
                     _error(cell["paper_com_z_error_mean"], cell["paper_com_z_error_std"])]
@@ -50,6 +56,9 @@ def format_table1(cells: Sequence[Mapping[str, Any]], *, variants: Sequence[str]
     title = ("Table I — success rate and CoM-z error over the successful trials, ours then the paper's: "
              "mean±std across trials [std pooled over time samples]")
     body = [line(row) for row in rows]
+    crossed, stairs = crossed_share(cells)
+    if stairs:
+        body.append(f"stairs trials that crossed their pyramid: {crossed}/{stairs} ({100.0 * crossed / stairs:.0f} %)")
     return "\n".join([title, "  ".join(top).rstrip(), line(names), line(["-" * w for w in widths]), *body])
 
 

@@ -15,12 +15,16 @@ from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.experiments.campaign import json_safe
 from layered_locomotion.experiments.table1.grid import (
     CROSS_MARGIN,
+    CROSS_TIME_MARGIN_S,
+    DURATION_STEP_S,
+    FEET_Y,
     FIRST_RISER_X,
     FORWARD_SPEED_RANGE,
     FRONT_FEET_X,
     GO_RANGE,
     MAX_LEVELS,
     MIN_LEVELS,
+    PATH_STEP,
     RISE_RANGE,
     TERRAINS,
     TOP_SIZE,
@@ -30,7 +34,9 @@ from layered_locomotion.experiments.table1.grid import (
     sample_trial,
 )
 
-DEFAULT_DURATION_S = 10.0  # [s]: ~8 s wall per trial with 2 workers here; see docs/experiments.md
+DEFAULT_DURATION_S = 10.0
+"""[s] Flat trials' duration, and the shortest a stairs trial lasts (a stairs
+trial lasts until the command has crossed its pyramid: grid.pyramid_stairs)."""
 BASE_CONFIG_CANDIDATES = ("configs/aliengo_table1.yaml", "configs/aliengo_trot_flat.yaml")
 
 DEFAULT_VARIANT_OVERRIDES: dict[str, tuple[str, ...]] = {
@@ -54,7 +60,7 @@ class CampaignSettings:
     Attributes:
         base_config: the base stack config as a mapping (read from YAML).
         base_config_path: where it was read from (informative).
-        duration_s: simulated duration of each trial [s].
+        duration_s: simulated duration of each flat trial, the shortest of a stairs trial [s].
         seed: campaign seed.
         overrides: ``dotted.key=value`` applied to every trial after the trial's own.
         variant_overrides: variant -> ``dotted.key=value`` applied last to that
@@ -98,6 +104,11 @@ class CampaignSettings:
                 "top_size": TOP_SIZE,
                 "cross_margin": CROSS_MARGIN,
                 "levels": [MIN_LEVELS, MAX_LEVELS],
+                "placement": "on_path",
+                "feet_y": FEET_Y,
+                "path_step": PATH_STEP,
+                "cross_time_margin_s": CROSS_TIME_MARGIN_S,
+                "duration_step_s": DURATION_STEP_S,
             },
         }
 
@@ -135,28 +146,30 @@ def trial_overrides(
     def assign(key: str, value: Any) -> str:
         return f"{key}={json.dumps(value)}"  # JSON is YAML: read back exactly
 
+    yaw_rate, duration_s = sample.yaw_rate, settings.duration_s
+    if spec.terrain == "flat":
+        terrain: dict[str, Any] = {"kind": "flat"}
+        params = dict(terrain)
+    elif spec.terrain == "stairs":
+        placement = pyramid_stairs(sample, duration_s=settings.duration_s, start_time_s=start_time_s)
+        terrain, yaw_rate, duration_s = placement.terrain, placement.yaw_rate, placement.duration_s
+        params = {**terrain, "exit_distance": placement.exit_distance}
+    else:
+        raise ConfigError(f"unknown terrain {spec.terrain!r}; terrains are {', '.join(TERRAINS)}", path="terrains")
     overrides = [
         assign("mpc.kind", spec.variant),
         assign("planner.forward_speed", sample.forward_speed),
-        assign("planner.yaw_rate", sample.yaw_rate),
-        assign("schedule.duration_s", settings.duration_s),
+        assign("planner.yaw_rate", yaw_rate),
+        assign("schedule.duration_s", duration_s),
         assign("schedule.seed", spec.seed),
     ]
     if spec.payload_kg > 0:
         overrides.append(assign("scenario.payload", {"mass": spec.payload_kg}))
     elif (settings.base_config.get("scenario") or {}).get("payload") is not None:
         overrides.append(assign("scenario.payload", None))
-    if spec.terrain == "flat":
-        terrain: dict[str, Any] = {"kind": "flat"}
-        params = dict(terrain)
-    elif spec.terrain == "stairs":
-        terrain, mode = pyramid_stairs(sample, duration_s=settings.duration_s, start_time_s=start_time_s)
-        params = {**terrain, "mode": mode}
-    else:
-        raise ConfigError(f"unknown terrain {spec.terrain!r}; terrains are {', '.join(TERRAINS)}", path="terrains")
     overrides.append(assign("scenario.terrain", terrain))
-    command = {"forward_speed": sample.forward_speed, "yaw_rate": sample.yaw_rate}
-    return overrides, {"command": command, "terrain_params": params}
+    command = {"forward_speed": sample.forward_speed, "yaw_rate": yaw_rate, "yaw_rate_drawn": sample.yaw_rate}
+    return overrides, {"command": command, "terrain_params": params, "duration_s": duration_s}
 
 
 def trial_config(job: TrialJob) -> tuple[StackConfig, list[str], dict[str, Any]]:

@@ -1,5 +1,5 @@
-"""Running one Table I trial: its stack, its outcome (fall, how far up the
-stairs) and its record in ``trials.jsonl``."""
+"""Running one Table I trial: its stack, its outcome (fall and its cause, how
+far up the stairs, whether it crossed them) and its record in ``trials.jsonl``."""
 
 from __future__ import annotations
 
@@ -39,6 +39,42 @@ def ground_heights(config: StackConfig, log: Mapping[str, np.ndarray]) -> tuple[
     return float(max(values)), float(height(float(com[-1, 0]), float(com[-1, 1])))
 
 
+def crossed_pyramid(config: StackConfig, log: Mapping[str, np.ndarray]) -> bool | None:
+    """Whether the robot went over the pyramid: the measured CoM was above its
+    top platform, and later the CoM and every foot were on the floor beyond
+    it (ground height 0 under each, outside the bottom level). ``None`` for a
+    terrain that is not a pyramid of stairs."""
+    from layered_locomotion.config.scenario import PyramidStairsTerrain
+    from layered_locomotion.planning.footholds import GroundHeights
+    from layered_locomotion.terrain import TerrainHeight, terrain_boxes
+
+    terrain = config.scenario.terrain
+    if not isinstance(terrain, PyramidStairsTerrain):
+        return None
+    com = np.asarray(log["com"], float)
+    feet = [np.asarray(values, float) for name, values in log.items() if name.startswith("contact/")]
+    if len(com) == 0 or not feet:
+        return False
+    heights = GroundHeights(TerrainHeight(terrain_boxes(terrain, np.random.default_rng(0))))
+    top = terrain.levels * terrain.rise
+    on_top = np.flatnonzero(heights(com[:, 0], com[:, 1]) >= top - 1e-9)
+    if on_top.size == 0:
+        return False
+    later = slice(int(on_top[0]), None)
+    down = heights(com[later, 0], com[later, 1]) <= 0.0
+    for foot in feet:
+        down &= heights(foot[later, 0], foot[later, 1]) <= 0.0
+    return bool(down.any())
+
+
+def fall_cause_record(cause: Any) -> dict[str, Any] | None:
+    """A :class:`~layered_locomotion.messages.FallCause` as a record field:
+    ``{"time": 3.21, "kind": "contact", "bodies": ["RL_calf", "step 3"]}``."""
+    if cause is None:
+        return None
+    return {"time": float(cause.time), "kind": cause.kind, "bodies": None if cause.bodies is None else list(cause.bodies)}
+
+
 def _spec_fields(spec: TrialSpec) -> dict[str, Any]:
     return {"payload_kg": float(spec.payload_kg), "terrain": spec.terrain, "variant": spec.variant,
             "trial": spec.trial, "seed": spec.seed}
@@ -59,11 +95,12 @@ def run_trial(job: TrialJob, *, simulate: Callable[[StackConfig], Any] = simulat
     record = {
         **_spec_fields(job.spec),
         **sampled,
-        "duration_s": job.settings.duration_s,
         "success": bool(result.success),
         "completed": bool(result.completed),
         "fell": bool(result.fell),
         "fell_time_s": float(result.sim_time_s) if result.fell else None,
+        "fall_cause": fall_cause_record(result.fall_cause),
+        "crossed": crossed_pyramid(config, result.log),
         "sim_time_s": float(result.sim_time_s),
         "error": result.error,
         "exception": None,
@@ -87,15 +124,16 @@ def failure_record(job: TrialJob, error: str) -> dict[str, Any]:
     try:
         sampled = trial_overrides(job.spec, job.settings, start_time_s=campaign_start_time(job.settings))[1]
     except Exception:  # the failure may be in the sampling itself
-        sampled = {"command": None, "terrain_params": None}
+        sampled = {"command": None, "terrain_params": None, "duration_s": job.settings.duration_s}
     return json_safe({
         **_spec_fields(job.spec),
         **sampled,
-        "duration_s": job.settings.duration_s,
         "success": False,
         "completed": False,
         "fell": False,
         "fell_time_s": None,
+        "fall_cause": None,
+        "crossed": False if job.spec.terrain == "stairs" else None,
         "sim_time_s": None,
         "error": None,
         "exception": error,
