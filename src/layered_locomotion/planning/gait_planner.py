@@ -16,7 +16,7 @@ from layered_locomotion.messages import GRAVITY, ContactPhase, ContactPlan, Plan
 from layered_locomotion.planning.footholds import FootholdSelector
 from layered_locomotion.planning.gait import TROT_OFFSETS, PeriodicGait
 from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
-from layered_locomotion.planning.swing import SwingTrajectory
+from layered_locomotion.planning.swing import SwingTrajectory, swing_path
 from layered_locomotion.planning.velocity_reference import HeightProfile, VelocityCommandTrajectory
 from layered_locomotion.rotations import yaw_of, yaw_rotation
 from layered_locomotion.terrain import TerrainHeight, terrain_boxes, terrain_rng
@@ -43,6 +43,16 @@ def planner_terrain(terrain) -> TerrainHeight:
 
 MAX_SAG = 0.1
 """Largest shortfall of the CoM height below its reference [m] assumed for the hips."""
+
+SWING_MARGIN = 0.01
+"""Least height [m] of a swinging foot's contact point above the ground under it
+(on top of the foot's own height above its contact point)."""
+
+SWING_SAMPLES = 12
+"""Points of a swing's path tested for clearance."""
+
+SWING_RAISES = (0.0, 0.02, 0.04, 0.06, 0.08)
+"""Extra apex heights [m] a step-shaped swing tries until its path is clear."""
 
 STEP_HEIGHT = 0.01
 """A swing whose path crosses ground heights differing by more than this [m]
@@ -200,7 +210,10 @@ class GaitPlanner(TrajectoryPlanner):
                 _, lift_position = self._lift_off[name]
                 earlier = gait.stance_intervals(name, time - gait.period, time)
                 lift_time = max((end for _, end in earlier if end <= time), default=time)
-                swings[name] = self._swing(name, lift_time, lift_position, placements[0])
+                swing = self._swing(name, lift_time, lift_position, placements[0])
+                if self.footholds.enabled:
+                    swing = self._clear_swing(name, swing, placements[0], provisional, sag)
+                swings[name] = swing
         target = float(np.mean(planned_heights)) + self._nominal_height
         self._height = HeightProfile(
             start_time=time, height=current_height, velocity=current_rate, target=target, settle_s=config.height_blend_s
@@ -280,3 +293,60 @@ class GaitPlanner(TrajectoryPlanner):
             touchdown_velocity=config.swing_touchdown_velocity,
             **(config.step_swing.model_dump() if crosses_step else {}),
         )
+
+    def _clear_swing(
+        self,
+        name: str,
+        swing: SwingTrajectory,
+        landing: ContactPhase,
+        reference: VelocityCommandTrajectory,
+        sag: float,
+    ) -> SwingTrajectory:
+        """``swing``, or a higher or more step-like one, whose whole path keeps
+        the foot above the ground under it (``SWING_MARGIN`` above ground of
+        another level than the nearer end's) and the leg (calf
+        and thigh from the hip's reference position, knee backwards) clear of
+        the ground as at touchdown (:meth:`FootholdSelector.legs_clear`): the
+        first of :data:`SWING_RAISES` that does, else the one clear at the most
+        points of its path."""
+        heading = yaw_of(landing.rotation)
+        foot_height = self._clearance[name]
+        ends = [self.terrain(float(p[0]), float(p[1])) for p in (swing.start, swing.end)]
+        best, best_count = swing, -1
+        for shape, raise_by in self._swing_variants(swing):
+            candidate = SwingTrajectory(
+                start_time=swing.start_time,
+                end_time=swing.end_time,
+                start=swing.start,
+                end=swing.end,
+                apex=self.config.swing_apex + raise_by,
+                obstacle_height=swing.top - self.config.swing_apex,
+                lift_velocity=self.config.swing_lift_velocity,
+                touchdown_velocity=self.config.swing_touchdown_velocity,
+                **shape,
+            ) if shape is not None or raise_by > 0 else swing
+            times, points = swing_path(candidate, samples=SWING_SAMPLES)
+            ground = self.footholds.heights(points[:, 0], points[:, 1])
+            # Over the level of the nearer end the foot may be as low as it is
+            # there; over other ground (a step), SWING_MARGIN higher.
+            nearer = np.where(times < 0.5 * (swing.start_time + swing.end_time), ends[0], ends[1])
+            other = np.abs(ground - nearer) > self.config.footholds.level_tolerance
+            clear = points[:, 2] >= ground + foot_height + np.where(other, SWING_MARGIN, -1e-6)
+            hips = np.array([
+                self._hip_at(reference, xy, name, float(t), sag)
+                for t, xy in zip(times, reference.horizontal(times))
+            ])
+            clear &= self.footholds.legs_clear(points, hips, heading)
+            count = int(np.count_nonzero(clear))
+            if count == len(times):
+                return candidate
+            if count > best_count:
+                best, best_count = candidate, count
+        return best
+
+    def _swing_variants(self, swing: SwingTrajectory):
+        """(shape or ``None`` for ``swing``'s own, extra apex [m]) to try in order."""
+        yield None, 0.0
+        step = self.config.step_swing.model_dump()
+        for raise_by in SWING_RAISES:
+            yield step, raise_by

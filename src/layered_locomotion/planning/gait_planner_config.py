@@ -116,7 +116,7 @@ class GaitPlannerConfig(LayerConfig):
     footholds: FootholdRulesConfig = Field(default_factory=FootholdRulesConfig)
     path_gain: NonNegativeFloat = 0.0
     path_leash: PositiveFloat = 0.2
-    pitch_gain: float = Field(0.0, ge=0.0, le=1.0)
+    pitch_gain: float = Field(0.5, ge=0.0, le=1.0)
 
     def build(self, context: BuildContext):
         from layered_locomotion.planning.gait_planner import GaitPlanner

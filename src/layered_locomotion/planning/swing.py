@@ -125,3 +125,21 @@ class SwingTrajectory:
             velocity[:] = 0.0
             acceleration[:] = 0.0
         return SwingSample(position, velocity, acceleration)
+
+
+def swing_path(swing: SwingTrajectory, *, samples: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """Times (n,) [s] and foot positions (n, 3) [m] along a swing, lift-off
+    and touchdown excluded (the foot is on the ground there)."""
+    times = np.linspace(swing.start_time, swing.end_time, samples + 2)[1:-1]
+    return times, np.array([swing(float(t)).position for t in times])
+
+
+def swing_clearance(swing: SwingTrajectory, ground, *, samples: int = 24) -> float:
+    """Least height [m] of the foot above the ground under it along ``swing``
+    (lift-off and touchdown excluded); negative where the path goes into it.
+
+    Args:
+        ground: vectorised ground height ``ground(x, y)`` [m] (arrays in, array out).
+    """
+    _, points = swing_path(swing, samples=samples)
+    return float(np.min(points[:, 2] - np.asarray(ground(points[:, 0], points[:, 1]), float)))

@@ -1,7 +1,10 @@
 """Paper Table I: success rate and CoM-height tracking error of both MPC
 variants on the Aliengo quadruped, over randomised trials.
 
-A trial *succeeds* when the run completes without the simulator reporting a
+A stairs trial's pyramid lies on its commanded path and the trial lasts until
+the command has crossed it (:func:`.grid.pyramid_stairs`); its record says
+whether the robot did (``crossed``) and, for a fall, which contact made it
+(``fall_cause``). A trial *succeeds* when the run completes without the simulator reporting a
 fall (:attr:`RunResult.success`; MuJoCo: a robot geom other than a foot
 touches the ground, or the CoM sinks below ``sim.fall_height_fraction`` of its
 initial height above the feet). Its CoM-z error is the
@@ -33,8 +36,11 @@ from layered_locomotion.experiments.table1.grid import (
     TOP_SIZE,
     VARIANTS,
     YAW_RATE_RANGE,
+    PyramidPlacement,
     TrialSample,
     TrialSpec,
+    commanded_path,
+    crossing_on_path,
     derive_seed,
     make_specs,
     pyramid_stairs,
@@ -42,7 +48,7 @@ from layered_locomotion.experiments.table1.grid import (
     sample_trial,
     trial_key,
 )
-from layered_locomotion.experiments.table1.metrics import PAPER, ComZErrors, aggregate, com_z_errors
+from layered_locomotion.experiments.table1.metrics import PAPER, ComZErrors, aggregate, com_z_errors, crossed_share
 from layered_locomotion.experiments.table1.report import format_table1, plot_table1
 from layered_locomotion.experiments.table1.run import run_table1
 from layered_locomotion.experiments.table1.settings import (
@@ -61,7 +67,9 @@ from layered_locomotion.experiments.table1.settings import (
 )
 from layered_locomotion.experiments.table1.trial import (
     TIMING_FIELDS,
+    crossed_pyramid,
     failure_record,
+    fall_cause_record,
     ground_heights,
     run_trial,
     simulate,
@@ -71,5 +79,5 @@ _variant_overrides = merged_variant_overrides  # the name tests/test_campaign.py
 
 __all__ = [
     "CampaignSettings", "TrialJob", "TrialSample", "TrialSpec", "aggregate", "derive_seed", "format_table1",
-    "make_specs", "pyramid_stairs", "run_table1", "run_trial", "sample_trial",
+    "make_specs", "PyramidPlacement", "pyramid_stairs", "run_table1", "run_trial", "sample_trial",
 ]
