@@ -95,6 +95,8 @@ class GaitPlannerConfig(LayerConfig):
             next placements (on stairs the hind hips are then not lower than
             the front ones relative to their ground); 0: always level. Reaches
             the whole-body controller through ``pitch_at`` of the CoM reference.
+            Half by default: with a level body a hind calf of Aliengo hits the
+            edge of a 12 cm step's platform as its foot steps down.
     """
 
     kind: Literal["gait"] = "gait"
