@@ -4,7 +4,6 @@ records, swing paths that clear steps, and Aliengo over a 12 cm pyramid."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +11,11 @@ import pytest
 
 from layered_locomotion.experiments import table1
 from layered_locomotion.experiments.table1 import grid
-from layered_locomotion.planning.swing import SwingTrajectory, swing_clearance, swing_path
+from layered_locomotion.planning.swing import (
+    SwingTrajectory,
+    swing_clearance,
+    swing_path,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -73,7 +76,7 @@ def test_trial_overrides_carry_the_placement(base_config):
 
     settings = table1.CampaignSettings(read_yaml(base_config), str(base_config), 10.0, 0)
     spec = table1.make_specs(trials=1, seed=0, payloads=[0], terrains=["stairs"], variants=["nominal"])[0]
-    config, overrides, sampled = table1.trial_config(table1.TrialJob(spec, settings))
+    config, _, sampled = table1.trial_config(table1.TrialJob(spec, settings))
     placement = table1.pyramid_stairs(table1.sample_trial(spec.seed), duration_s=10.0, start_time_s=0.5)
     assert config.schedule.duration_s == placement.duration_s == sampled["duration_s"]
     assert config.planner.yaw_rate == placement.yaw_rate == sampled["command"]["yaw_rate"]
@@ -90,7 +93,11 @@ def base_config() -> Path:
 
 
 def _pyramid_config(base_config: Path, terrain: dict):
-    from layered_locomotion.config.stack import apply_overrides, config_from_dict, read_yaml
+    from layered_locomotion.config.stack import (
+        apply_overrides,
+        config_from_dict,
+        read_yaml,
+    )
 
     data = apply_overrides(read_yaml(base_config), [f"scenario.terrain={json.dumps(terrain)}"])
     return config_from_dict(data, source="test")
@@ -184,14 +191,15 @@ def test_swing_clearance_finds_a_path_into_the_riser():
 
 
 def _aliengo_stack(overrides):
-    from layered_locomotion.config.stack import apply_overrides, config_from_dict, read_yaml
+    from layered_locomotion.config.stack import (
+        apply_overrides,
+        config_from_dict,
+        read_yaml,
+    )
     from layered_locomotion.scheduler import build_stack
 
     data = apply_overrides(read_yaml(REPO / "configs" / "aliengo_table1.yaml"), overrides)
-    try:
-        config = config_from_dict(data, source="test")
-    except Exception as error:  # robot files absent
-        pytest.skip(str(error))
+    config = config_from_dict(data, source="test")
     return config, build_stack(config)
 
 

@@ -95,8 +95,10 @@ class GaitPlannerConfig(LayerConfig):
             next placements (on stairs the hind hips are then not lower than
             the front ones relative to their ground); 0: always level. Reaches
             the whole-body controller through ``pitch_at`` of the CoM reference.
-            Half by default: with a level body a hind calf of Aliengo hits the
-            edge of a 12 cm step's platform as its foot steps down.
+            The whole slope by default (the hips then keep their height above
+            their feet's ground): with a level body, or half the slope, a hind
+            calf of Aliengo hits the edge of a step's platform as its foot steps
+            down ahead of its hip.
     """
 
     kind: Literal["gait"] = "gait"
@@ -118,7 +120,7 @@ class GaitPlannerConfig(LayerConfig):
     footholds: FootholdRulesConfig = Field(default_factory=FootholdRulesConfig)
     path_gain: NonNegativeFloat = 0.0
     path_leash: PositiveFloat = 0.2
-    pitch_gain: float = Field(0.5, ge=0.0, le=1.0)
+    pitch_gain: float = Field(1.0, ge=0.0, le=1.0)
 
     def build(self, context: BuildContext):
         from layered_locomotion.planning.gait_planner import GaitPlanner
