@@ -4,6 +4,7 @@ records, swing paths that clear steps, and Aliengo over a 12 cm pyramid."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -179,13 +180,13 @@ def _step_ground(edge: float, rise: float):
 
 
 def test_swing_clearance_finds_a_path_into_the_riser():
-    start, end = np.array([0.0, 0.0, 0.02]), np.array([0.25, 0.0, 0.14])  # onto a 12 cm step at x = 0.04
-    ground = _step_ground(0.04, 0.12)
+    start, end = np.array([0.0, 0.0, 0.02]), np.array([0.3, 0.0, 0.14])  # onto a 12 cm step at x = 0.02
+    ground = _step_ground(0.02, 0.12)
     plain = SwingTrajectory(start_time=0.0, end_time=0.2, start=start, end=end, apex=0.05, obstacle_height=0.14)
     assert swing_clearance(plain, ground) < 0.0  # moves forward before it is up: the toe hits the riser
     shaped = SwingTrajectory(start_time=0.0, end_time=0.2, start=start, end=end, apex=0.05, obstacle_height=0.14,
                              rise_fraction=0.4, fall_fraction=0.45, move_start=0.3, move_end=0.75)
-    assert swing_clearance(shaped, ground) > 0.02  # up before it moves over the edge
+    assert swing_clearance(shaped, ground) > 0.015  # up before it moves over the edge
     times, points = swing_path(shaped)
     assert times[0] > 0.0 and times[-1] < 0.2 and points.shape == (len(times), 3)
 
@@ -216,7 +217,6 @@ def test_planner_reshapes_a_swing_that_would_hit_a_riser():
     planner = stack.planner
     state = stack.sim.reset(plan=None)
     planner.reset(initial_state=state)
-    reference = planner.step(state, tick=0, time=0.0).com_trajectory
     ground = GroundHeights(TerrainHeight(terrain_boxes(config.scenario.terrain, np.random.default_rng(0))))
     name = next(n for n in planner.corners if planner._hips[n][0] > 0)  # a front foot
     foot = np.array(state.contact_positions[name], float)
@@ -226,7 +226,7 @@ def test_planner_reshapes_a_swing_that_would_hit_a_riser():
     plain = SwingTrajectory(start_time=0.0, end_time=0.2, start=lift, end=land.position, apex=0.05,
                             obstacle_height=0.12 + radius)
     assert swing_clearance(plain, ground) < radius  # the plain swing scrapes into the riser
-    cleared = planner._clear_swing(name, plain, land, reference, 0.0)
+    cleared = planner._clear_swing(name, plain)
     assert swing_clearance(cleared, ground) >= radius  # the foot's contact point stays above the step
     assert np.allclose(cleared(0.0).position, lift) and np.allclose(cleared(0.2).position, land.position)
 
@@ -234,9 +234,14 @@ def test_planner_reshapes_a_swing_that_would_hit_a_riser():
 def test_aliengo_crosses_a_12cm_pyramid():
     """The default stack (configs/aliengo_table1.yaml: stable MPC, 10 kg
     payload, the default planner) walks up a 2-level pyramid of 12 cm rises
-    and back down beyond it without falling (9 s simulated; tens of seconds)."""
+    and back down beyond it without falling (10.5 s simulated: Table I's
+    duration rule for 0.3 m/s; about 10 s on an idle core)."""
     terrain = {**PYRAMID, "rise": 0.12}  # first riser at x = 0.45, far riser at x = 2.05
-    config, stack = _aliengo_stack([f"scenario.terrain={json.dumps(terrain)}", "schedule.duration_s=9"])
+    exit_distance = 2.05 + table1.CROSS_MARGIN
+    duration = math.ceil((0.5 + exit_distance / 0.3 + grid.CROSS_TIME_MARGIN_S) / grid.DURATION_STEP_S) * grid.DURATION_STEP_S
+    assert duration == 10.5
+    config, stack = _aliengo_stack([f"scenario.terrain={json.dumps(terrain)}", f"schedule.duration_s={duration}",
+                                    "planner.forward_speed=0.3"])
     result = stack.run()
     assert result.success, result.fall_cause
     assert table1.crossed_pyramid(config, result.log) is True

@@ -148,8 +148,8 @@ class FootholdSelector:
         if calf <= 0 or thigh <= 0:
             return np.ones(len(feet), bool)
         forward = np.array([math.cos(heading), math.sin(heading)])
-        du = (hip[..., :2] - feet[:, :2]) @ forward  # one hip (3,) or one per foot (n, 3)
-        dw = hip[..., 2] - feet[:, 2]
+        du = (hip[:2] - feet[:, :2]) @ forward
+        dw = hip[2] - feet[:, 2]
         length = np.hypot(du, dw)
         reach = (length < calf + thigh) & (length > abs(calf - thigh))
         length = np.where(reach, length, 1.0)
@@ -172,15 +172,6 @@ class FootholdSelector:
         margin = np.where(higher, self.leg_clearance, LINK_MARGIN)
         clear = np.all(heights + margin <= points[..., 2, None], axis=(1, 2))
         return reach & clear
-
-    def legs_clear(self, feet: np.ndarray, hips: np.ndarray, heading: float) -> np.ndarray:
-        """(n,) booleans: the leg from each of ``hips`` (n, 3) to each of
-        ``feet`` (n, 3) (contact points, e.g. along a swing) is within reach
-        and clear of the ground as at touchdown (:meth:`leg_clear`), with the
-        ground under each foot as the foot's level."""
-        feet = np.atleast_2d(np.asarray(feet, float))
-        ground = self.heights(feet[:, 0], feet[:, 1])
-        return self._legs_clear(feet, ground, np.atleast_2d(np.asarray(hips, float)), heading)
 
     def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
         """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip``."""

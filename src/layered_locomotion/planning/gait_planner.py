@@ -212,7 +212,7 @@ class GaitPlanner(TrajectoryPlanner):
                 lift_time = max((end for _, end in earlier if end <= time), default=time)
                 swing = self._swing(name, lift_time, lift_position, placements[0])
                 if self.footholds.enabled:
-                    swing = self._clear_swing(name, swing, placements[0], provisional, sag)
+                    swing = self._clear_swing(name, swing)
                 swings[name] = swing
         target = float(np.mean(planned_heights)) + self._nominal_height
         self._height = HeightProfile(
@@ -294,22 +294,14 @@ class GaitPlanner(TrajectoryPlanner):
             **(config.step_swing.model_dump() if crosses_step else {}),
         )
 
-    def _clear_swing(
-        self,
-        name: str,
-        swing: SwingTrajectory,
-        landing: ContactPhase,
-        reference: VelocityCommandTrajectory,
-        sag: float,
-    ) -> SwingTrajectory:
-        """``swing``, or a higher or more step-like one, whose whole path keeps
-        the foot above the ground under it (``SWING_MARGIN`` above ground of
-        another level than the nearer end's) and the leg (calf
-        and thigh from the hip's reference position, knee backwards) clear of
-        the ground as at touchdown (:meth:`FootholdSelector.legs_clear`): the
-        first of :data:`SWING_RAISES` that does, else the one clear at the most
-        points of its path."""
-        heading = yaw_of(landing.rotation)
+    def _clear_swing(self, name: str, swing: SwingTrajectory) -> SwingTrajectory:
+        """``swing``, or a more step-like or higher one, whose whole path keeps
+        the foot above the ground under it: as high as at the nearer end over
+        that end's level, and its standing height plus ``SWING_MARGIN`` over
+        any other (a step's riser or edge). The first of
+        :meth:`_swing_variants` that does, else the one clear at the most
+        points of its path. (The calf is kept off edges by the footholds' leg
+        test and the pitch; a higher swing only lengthens a step-down.)"""
         foot_height = self._clearance[name]
         ends = [self.terrain(float(p[0]), float(p[1])) for p in (swing.start, swing.end)]
         best, best_count = swing, -1
@@ -324,19 +316,15 @@ class GaitPlanner(TrajectoryPlanner):
                 lift_velocity=self.config.swing_lift_velocity,
                 touchdown_velocity=self.config.swing_touchdown_velocity,
                 **shape,
-            ) if shape is not None or raise_by > 0 else swing
+            ) if shape is not None else swing
             times, points = swing_path(candidate, samples=SWING_SAMPLES)
             ground = self.footholds.heights(points[:, 0], points[:, 1])
             # Over the level of the nearer end the foot may be as low as it is
-            # there; over other ground (a step), SWING_MARGIN higher.
-            nearer = np.where(times < 0.5 * (swing.start_time + swing.end_time), ends[0], ends[1])
-            other = np.abs(ground - nearer) > self.config.footholds.level_tolerance
-            clear = points[:, 2] >= ground + foot_height + np.where(other, SWING_MARGIN, -1e-6)
-            hips = np.array([
-                self._hip_at(reference, xy, name, float(t), sag)
-                for t, xy in zip(times, reference.horizontal(times))
-            ])
-            clear &= self.footholds.legs_clear(points, hips, heading)
+            # there (lift-off is measured); over other ground, above it.
+            first_half = times < 0.5 * (swing.start_time + swing.end_time)
+            other = np.abs(ground - np.where(first_half, ends[0], ends[1])) > self.config.footholds.level_tolerance
+            lowest = np.where(first_half, swing.start[2], swing.end[2]) - 1e-6
+            clear = points[:, 2] >= np.where(other, ground + foot_height + SWING_MARGIN, lowest)
             count = int(np.count_nonzero(clear))
             if count == len(times):
                 return candidate
