@@ -228,7 +228,7 @@ def test_planner_reshapes_a_swing_that_would_hit_a_riser():
     assert swing_clearance(plain, ground) < radius  # the plain swing scrapes into the riser
     cleared = planner._clear_swing(name, plain)
     assert swing_clearance(cleared, ground) >= radius  # the foot's contact point stays above the step
-    assert np.allclose(cleared(0.0).position, lift) and np.allclose(cleared(0.2).position, land.position)
+    assert np.allclose(cleared.sample(0.0).position, lift) and np.allclose(cleared.sample(0.2).position, land.position)
 
 
 def test_aliengo_crosses_a_12cm_pyramid():

@@ -34,14 +34,14 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_plugins(args: argparse.Namespace) -> int:
-    from layered_locomotion.registry import LAYERS, installed_kinds
+    from layered_locomotion.registry import EXTENSIONS, LAYERS, installed_kinds
 
-    listing = {layer: installed_kinds(layer) for layer in LAYERS}
+    listing = {group: installed_kinds(group) for group in (*LAYERS, *EXTENSIONS)}
     if args.json:
         print(json.dumps(listing))
     else:
-        for layer, kinds in listing.items():
-            print(f"{layer:8s} {', '.join(kinds) or '(none)'}")
+        for group, kinds in listing.items():
+            print(f"{group:12s} {', '.join(kinds) or '(none)'}")
     return 0
 
 
@@ -110,8 +110,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     summary["config"] = args.config
     if out_dir is not None:
         try:
+            from layered_locomotion.robots.limbs import robot_joint_groups
+
             write_run(out_dir, result, summary, plots=not args.no_plots, mass=config.robot.mass,
-                      title=f"{config.name}: {config.mpc.kind} MPC")
+                      title=f"{Path(args.config).name} — {config.mpc.kind}",
+                      joint_groups=robot_joint_groups(config.robot))
         except OSError as error:
             print(json.dumps(summary, indent=2))
             raise LayeredLocomotionError(f"--out {args.out!r}: writing the results failed ({error})") from None
@@ -185,11 +188,13 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         unknown = set(cases) - set(CASES)
         if unknown:
             raise LayeredLocomotionError(f"unknown fig1 cases {sorted(unknown)}; cases are {sorted(CASES)}")
-        run_fig1(out_dir, cases=cases, variants=tuple(args.variants.split(",")), overrides=overrides, workers=args.workers)
+        variants = tuple((args.variants or "nominal,stable").split(","))
+        run_fig1(out_dir, cases=cases, variants=variants, overrides=overrides, workers=args.workers)
     else:
-        from layered_locomotion.experiments.adaptation import run_adaptation
+        from layered_locomotion.experiments.adaptation import VARIANTS, run_adaptation
 
-        run_adaptation(out_dir, variants=tuple(args.variants.split(",")), overrides=overrides, workers=args.workers)
+        variants = tuple(args.variants.split(",")) if args.variants else tuple(VARIANTS)
+        run_adaptation(out_dir, variants=variants, overrides=overrides, workers=args.workers)
     print(f"results written to {out_dir}/", file=sys.stderr)
     return 0
 
@@ -199,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="run a stack config")
-    run.add_argument("config", help="stack YAML file")
+    run.add_argument("config", help="stack YAML file (paths are relative to the working directory)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key (YAML value)")
     run.add_argument("--out", help="directory for summary.json, the time series and plots")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -208,18 +213,20 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=_cmd_run)
 
     validate = commands.add_parser("validate", help="check a stack config without running it")
-    validate.add_argument("config")
+    validate.add_argument("config", help="stack YAML file (paths are relative to the working directory)")
     validate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     validate.set_defaults(handler=_cmd_validate)
 
-    plugins = commands.add_parser("plugins", help="list the installed plugin kinds per layer")
+    plugins = commands.add_parser("plugins", help="list the installed plugin kinds per group (layers, terrain, robot_source)")
     plugins.add_argument("--json", action="store_true")
     plugins.set_defaults(handler=_cmd_plugins)
 
     experiment = commands.add_parser("experiment", help="run one of the paper's experiments")
     experiment.add_argument("name", choices=["fig1", "adaptation", "table1"])
     experiment.add_argument("--out", required=True, help="output directory")
-    experiment.add_argument("--variants", default="nominal,stable")
+    experiment.add_argument("--variants", default=None,
+                            help="comma-separated variants (default: fig1 and table1 nominal,stable; "
+                                 "adaptation nominal,stable,stable_predict_estimate)")
     experiment.add_argument("--cases", default=None, help="fig1 cases, e.g. a,b,c")
     experiment.add_argument("--workers", type=int, default=2, help="worker processes")
     experiment.add_argument("--set-nominal", action="append", default=[], metavar="KEY=VALUE",
@@ -235,7 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="simulated seconds per flat trial, the least per stairs trial (default 10; a "
                              "stairs trial lasts until its command has crossed the pyramid)")
     table1.add_argument("--base-config", default=None, metavar="PATH",
-                        help="stack YAML (default configs/aliengo_table1.yaml, else configs/aliengo_trot_flat.yaml)")
+                        help="stack YAML (default configs/aliengo_table1.yaml, else configs/aliengo_trot_flat.yaml, "
+                             "looked up in the working directory, then in the source checkout)")
     table1.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
                         help="override a key of every trial's stack")
     table1.add_argument("--executor", choices=["local", "dask"], default=None,

@@ -16,7 +16,7 @@ import numpy as np
 
 from layered_locomotion.config.scenario import PayloadConfig, TerrainConfig
 from layered_locomotion.exceptions import ConfigError, ModelError
-from layered_locomotion.terrain import terrain_boxes
+from layered_locomotion.terrain import Box
 from layered_locomotion.robots import RobotModel
 
 TERRAIN_BODY = "terrain"
@@ -77,12 +77,13 @@ def add_payload(spec: mujoco.MjSpec, payload: PayloadConfig, *, carrier: str) ->
 # ---------------------------------------------------------------------- terrain
 
 
-def _terrain_body(spec: mujoco.MjSpec) -> mujoco.MjsBody:
+def terrain_body(spec: mujoco.MjSpec) -> mujoco.MjsBody:
+    """The static body ``terrain`` that holds the terrain's geoms (created on first use)."""
     body = spec.body(TERRAIN_BODY)
     return body if body is not None else spec.worldbody.add_body(name=TERRAIN_BODY)
 
 
-def _add_box(body: mujoco.MjsBody, *, name: str, center, half_size, friction: float, pitch: float = 0.0) -> None:
+def _add_box(body: mujoco.MjsBody, *, name: str = "", center, half_size, friction: float, pitch: float = 0.0) -> None:
     body.add_geom(
         name=name,
         type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -97,14 +98,16 @@ def _add_box(body: mujoco.MjsBody, *, name: str, center, half_size, friction: fl
 
 
 def add_terrain(spec: mujoco.MjSpec, terrain: TerrainConfig, *, rng: np.random.Generator, friction: float) -> int:
-    """Add the terrain's boxes to ``spec`` (static body ``terrain``); return how
-    many. They are named ``step 1`` (the lowest) ... for a pyramid of stairs,
-    ``terrain box 1`` ... otherwise (a fall's cause names them)."""
-    boxes = terrain_boxes(terrain, rng)
+    """Add the terrain's geometry to ``spec`` (static body ``terrain``); return how many geoms."""
+    return terrain.build(rng).add_to_scene(spec, friction=friction)
+
+
+def add_boxes(spec: mujoco.MjSpec, boxes: list[Box], *, friction: float, label: str = "terrain box") -> int:
+    """Add terrain boxes to ``spec`` (static body ``terrain``), named
+    ``<label> 1``, ``<label> 2``, ... (a fall's cause names them); return how many."""
     if not boxes:
         return 0
-    body = _terrain_body(spec)
-    label = "step" if terrain.kind == "pyramid_stairs" else "terrain box"
+    body = terrain_body(spec)
     for index, (centre, half, pitch) in enumerate(boxes, start=1):
         _add_box(body, name=f"{label} {index}", center=centre, half_size=half, friction=friction, pitch=pitch)
     return len(boxes)
