@@ -245,3 +245,37 @@ def test_aliengo_crosses_a_12cm_pyramid():
     result = stack.run()
     assert result.success, result.fall_cause
     assert table1.crossed_pyramid(config, result.log) is True
+
+
+def test_a_step_down_swing_falls_slowly():
+    """Stepping 12 cm down, the planner's swing rises by the apex quickly and
+    comes down over most of the swing: its fastest descent is slower than
+    the fixed step shape's, and its path still clears the step's edge."""
+    from layered_locomotion.planning.footholds import GroundHeights
+    from layered_locomotion.terrain import TerrainHeight, terrain_boxes
+
+    terrain = {**PYRAMID, "rise": 0.12}
+    config, stack = _aliengo_stack([f"scenario.terrain={json.dumps(terrain)}", "scenario.payload=null"])
+    planner = stack.planner
+    state = stack.sim.reset(plan=None)
+    planner.reset(initial_state=state)
+    ground = GroundHeights(TerrainHeight(terrain_boxes(config.scenario.terrain, np.random.default_rng(0))))
+    name = next(n for n in planner.corners if planner._hips[n][0] < 0)  # a hind foot
+    radius = planner._clearance[name]
+    far = 2.05  # the far riser of the lower step; the top platform ends at 1.55
+    lift = np.array([1.55 - 0.08, 0.1, 0.24 + radius])
+    land = np.array([1.55 + 0.1, 0.1, 0.12 + radius])
+    assert far > land[0]
+    fixed = SwingTrajectory(start_time=0.0, end_time=0.2, start=lift, end=land, apex=0.05,
+                            obstacle_height=0.24 + radius, **planner.config.step_swing.model_dump())
+    cleared = planner._clear_swing(name, fixed)
+    shape = planner._level_change_shape(fixed)
+    assert shape["rise_fraction"] < shape["fall_fraction"]
+    budget = planner.config.step_swing.rise_fraction + planner.config.step_swing.fall_fraction
+    assert shape["rise_fraction"] + shape["fall_fraction"] == pytest.approx(budget)
+
+    def fastest_descent(swing):
+        return -min(swing.sample(t).velocity[2] for t in np.linspace(0.0, 0.2, 201))
+
+    assert fastest_descent(cleared) < 0.7 * fastest_descent(fixed)
+    assert swing_clearance(cleared, ground) >= radius - 1e-6

@@ -50,6 +50,9 @@ SWING_SAMPLES = 12
 SWING_RAISES = (0.0, 0.02, 0.04, 0.06, 0.08)
 """Extra apex heights [m] a step-shaped swing tries until its path is clear."""
 
+MIN_PHASE = 0.15
+"""Least fraction of a swing its rise or its fall takes."""
+
 STEP_HEIGHT = 0.01
 """A swing whose path crosses ground heights differing by more than this [m]
 goes over a step (``step_swing`` shapes it)."""
@@ -329,8 +332,31 @@ class GaitPlanner(TrajectoryPlanner):
         return best
 
     def _swing_variants(self, swing: SwingTrajectory):
-        """(shape or ``None`` for ``swing``'s own, extra apex [m]) to try in order."""
+        """(shape or ``None`` for ``swing``'s own, extra apex [m]) to try in
+        order: between levels first :meth:`_level_change_shape`, then the
+        swing's own, the step shape and higher step shapes."""
+        if abs(float(swing.end[2] - swing.start[2])) > STEP_HEIGHT:
+            yield self._level_change_shape(swing), 0.0
         yield None, 0.0
         step = self.config.step_swing.model_dump()
         for raise_by in SWING_RAISES:
             yield step, raise_by
+
+    def _level_change_shape(self, swing: SwingTrajectory) -> dict[str, float]:
+        """The step shape with its rise and fall times in proportion to the
+        heights the foot rises and falls (``step_swing``'s total), and its
+        horizontal move starting and ending as far into them: stepping down
+        a step, the foot rises by the apex quickly and comes down the apex
+        and the step slowly (a quick fall over that height slams the foot,
+        and its calf, into the lower step)."""
+        step = self.config.step_swing
+        up, down = float(swing.top - swing.start[2]), float(swing.top - swing.end[2])
+        budget = step.rise_fraction + step.fall_fraction
+        rise = min(max(budget * up / (up + down), MIN_PHASE), budget - MIN_PHASE)
+        fall = budget - rise
+        return {
+            "rise_fraction": rise,
+            "fall_fraction": fall,
+            "move_start": rise * step.move_start / step.rise_fraction,
+            "move_end": 1.0 - fall * (1.0 - step.move_end) / step.fall_fraction,
+        }
