@@ -239,8 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     table1.add_argument("--terrains", default=None, help="flat,stairs (the default)")
     table1.add_argument("--seed", type=int, default=None, help="campaign seed (default 0)")
     table1.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                        help="simulated seconds per flat trial, the least per stairs trial (default 10; a "
-                             "stairs trial lasts until its command has crossed the pyramid)")
+                        help="simulated seconds per flat trial, the least per stairs trial, which lasts until "
+                             "its command has crossed the pyramid (default 10)")
     table1.add_argument("--base-config", default=None, metavar="PATH",
                         help="stack YAML (default configs/aliengo_table1.yaml, else configs/aliengo_trot_flat.yaml, "
                              "looked up in the working directory, then in the source checkout)")
