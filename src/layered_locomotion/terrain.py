@@ -51,15 +51,17 @@ class BoxTerrain(Terrain):
 
     Args:
         boxes: ``(centre, half_size, pitch)`` of each box.
+        label: the boxes' geoms are named ``<label> 1``, ``<label> 2``, ...
     """
 
-    def __init__(self, boxes: list[Box]) -> None:
+    def __init__(self, boxes: list[Box], *, label: str = "terrain box") -> None:
         self.boxes = boxes
+        self.label = label
 
     def add_to_scene(self, spec: "mujoco.MjSpec", *, friction: float) -> int:
         from layered_locomotion.sim.mujoco_scene_builder import add_boxes
 
-        return add_boxes(spec, self.boxes, friction=friction)
+        return add_boxes(spec, self.boxes, friction=friction, label=self.label)
 
     def heights(self) -> "TerrainHeight":
         return TerrainHeight(self.boxes)

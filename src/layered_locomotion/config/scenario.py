@@ -122,7 +122,7 @@ class PyramidStairsTerrain(TerrainConfig):
     def build(self, rng: np.random.Generator) -> "Terrain":
         from layered_locomotion.terrain import BoxTerrain, pyramid_stairs_boxes
 
-        return BoxTerrain(pyramid_stairs_boxes(self))
+        return BoxTerrain(pyramid_stairs_boxes(self), label="step")  # step 1 is the lowest
 
 
 class RandomBoxesTerrain(TerrainConfig):

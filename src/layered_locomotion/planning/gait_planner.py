@@ -16,7 +16,7 @@ from layered_locomotion.messages import GRAVITY, ContactPhase, ContactPlan, Plan
 from layered_locomotion.planning.footholds import FootholdSelector
 from layered_locomotion.planning.gait import TROT_OFFSETS, PeriodicGait
 from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
-from layered_locomotion.planning.swing import SwingTrajectory
+from layered_locomotion.planning.swing import SwingTrajectory, swing_path
 from layered_locomotion.planning.velocity_reference import HeightProfile, VelocityCommandTrajectory
 from layered_locomotion.rotations import yaw_of, yaw_rotation
 from layered_locomotion.terrain import TerrainHeight, planner_heights
@@ -39,6 +39,19 @@ def planner_terrain(terrain) -> TerrainHeight:
 
 MAX_SAG = 0.1
 """Largest shortfall of the CoM height below its reference [m] assumed for the hips."""
+
+SWING_MARGIN = 0.01
+"""Least height [m] of a swinging foot's contact point above the ground under it
+(on top of the foot's own height above its contact point)."""
+
+SWING_SAMPLES = 12
+"""Points of a swing's path tested for clearance."""
+
+SWING_RAISES = (0.0, 0.02, 0.04, 0.06, 0.08)
+"""Extra apex heights [m] a step-shaped swing tries until its path is clear."""
+
+MIN_PHASE = 0.15
+"""Least fraction of a swing its rise or its fall takes."""
 
 STEP_HEIGHT = 0.01
 """A swing whose path crosses ground heights differing by more than this [m]
@@ -196,7 +209,10 @@ class GaitPlanner(TrajectoryPlanner):
                 _, lift_position = self._lift_off[name]
                 earlier = gait.stance_intervals(name, time - gait.period, time)
                 lift_time = max((end for _, end in earlier if end <= time), default=time)
-                swings[name] = self._swing(name, lift_time, lift_position, placements[0])
+                swing = self._swing(name, lift_time, lift_position, placements[0])
+                if self.footholds.enabled:
+                    swing = self._clear_swing(name, swing)
+                swings[name] = swing
         target = float(np.mean(planned_heights)) + self._nominal_height
         self._height = HeightProfile(
             start_time=time, height=current_height, velocity=current_rate, target=target, settle_s=config.height_blend_s
@@ -276,3 +292,71 @@ class GaitPlanner(TrajectoryPlanner):
             touchdown_velocity=config.swing_touchdown_velocity,
             **(config.step_swing.model_dump() if crosses_step else {}),
         )
+
+    def _clear_swing(self, name: str, swing: SwingTrajectory) -> SwingTrajectory:
+        """``swing``, or a more step-like or higher one, whose whole path keeps
+        the foot above the ground under it: as high as at the nearer end over
+        that end's level, and its standing height plus ``SWING_MARGIN`` over
+        any other (a step's riser or edge). The first of
+        :meth:`_swing_variants` that does, else the one clear at the most
+        points of its path. (The calf is kept off edges by the footholds' leg
+        test and the pitch; a higher swing only lengthens a step-down.)"""
+        foot_height = self._clearance[name]
+        ends = [self.terrain(float(p[0]), float(p[1])) for p in (swing.start, swing.end)]
+        best, best_count = swing, -1
+        for shape, raise_by in self._swing_variants(swing):
+            candidate = SwingTrajectory(
+                start_time=swing.start_time,
+                end_time=swing.end_time,
+                start=swing.start,
+                end=swing.end,
+                apex=self.config.swing_apex + raise_by,
+                obstacle_height=swing.top - self.config.swing_apex,
+                lift_velocity=self.config.swing_lift_velocity,
+                touchdown_velocity=self.config.swing_touchdown_velocity,
+                **shape,
+            ) if shape is not None else swing
+            times, points = swing_path(candidate, samples=SWING_SAMPLES)
+            ground = self.footholds.heights(points[:, 0], points[:, 1])
+            # Over the level of the nearer end the foot may be as low as it is
+            # there (lift-off is measured); over other ground, above it.
+            first_half = times < 0.5 * (swing.start_time + swing.end_time)
+            other = np.abs(ground - np.where(first_half, ends[0], ends[1])) > self.config.footholds.level_tolerance
+            lowest = np.where(first_half, swing.start[2], swing.end[2]) - 1e-6
+            clear = points[:, 2] >= np.where(other, ground + foot_height + SWING_MARGIN, lowest)
+            count = int(np.count_nonzero(clear))
+            if count == len(times):
+                return candidate
+            if count > best_count:
+                best, best_count = candidate, count
+        return best
+
+    def _swing_variants(self, swing: SwingTrajectory):
+        """(shape or ``None`` for ``swing``'s own, extra apex [m]) to try in
+        order: between levels first :meth:`_level_change_shape`, then the
+        swing's own, the step shape and higher step shapes."""
+        if abs(float(swing.end[2] - swing.start[2])) > STEP_HEIGHT:
+            yield self._level_change_shape(swing), 0.0
+        yield None, 0.0
+        step = self.config.step_swing.model_dump()
+        for raise_by in SWING_RAISES:
+            yield step, raise_by
+
+    def _level_change_shape(self, swing: SwingTrajectory) -> dict[str, float]:
+        """The step shape with its rise and fall times in proportion to the
+        heights the foot rises and falls (``step_swing``'s total), and its
+        horizontal move starting and ending as far into them: stepping down
+        a step, the foot rises by the apex quickly and comes down the apex
+        and the step slowly (a quick fall over that height slams the foot,
+        and its calf, into the lower step)."""
+        step = self.config.step_swing
+        up, down = float(swing.top - swing.start[2]), float(swing.top - swing.end[2])
+        budget = step.rise_fraction + step.fall_fraction
+        rise = min(max(budget * up / (up + down), MIN_PHASE), budget - MIN_PHASE)
+        fall = budget - rise
+        return {
+            "rise_fraction": rise,
+            "fall_fraction": fall,
+            "move_start": rise * step.move_start / step.rise_fraction,
+            "move_end": 1.0 - fall * (1.0 - step.move_end) / step.fall_fraction,
+        }

@@ -51,7 +51,7 @@ from layered_locomotion.interfaces import (
     TrajectoryPlanner,
     WholeBodyController,
 )
-from layered_locomotion.messages import RobotState, WbcCommand
+from layered_locomotion.messages import FallCause, RobotState, WbcCommand
 from layered_locomotion.registry import LAYERS
 from layered_locomotion.scheduler.faults import FaultInjector
 from layered_locomotion.scheduler.holds import Hold
@@ -90,6 +90,8 @@ class RunResult:
             ``mjWARN_BADQACC``).
         mpc_solves: one row per MPC call: residuals, convergence and the
             stability quantities (:mod:`~layered_locomotion.scheduler.mpc_solves`).
+        fall_cause: what the simulator said made the first fall (``None``: no
+            fall, or a simulator that does not say).
     """
 
     success: bool
@@ -107,6 +109,7 @@ class RunResult:
     injected_failures: dict[str, int] = field(default_factory=dict)
     held_measurements: dict[str, int] = field(default_factory=dict)
     sim_warnings: dict[str, int] = field(default_factory=dict)
+    fall_cause: FallCause | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -227,6 +230,7 @@ class Stack:
         mpc_solves = MpcSolveLog()
         error: str | None = None
         fell = False
+        fall_cause: FallCause | None = None
         tick = 0
         now = 0.0
         holding = False  # the controllers' measurement is a held (earlier) one
@@ -354,6 +358,8 @@ class Stack:
                     after(step)
                     state, holding = step.measurement, step.measurement_held
                     if truth.fallen:
+                        if not fell:
+                            fall_cause = truth.fall_cause
                         fell = True
                         if stop_on_fall:
                             for hook in hooks:
@@ -402,6 +408,7 @@ class Stack:
             injected_failures=injected,
             held_measurements=held,
             sim_warnings=sim_warnings,
+            fall_cause=fall_cause,
         )
 
     def _mpc_worker(self) -> LayerWorker:

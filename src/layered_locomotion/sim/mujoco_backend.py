@@ -46,7 +46,7 @@ from layered_locomotion.config.robot import ModelRobot
 from layered_locomotion.config.scenario import PushConfig
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.sim import SimulationBackend
-from layered_locomotion.messages import CentroidalState, PlannerOutput, RobotState, WbcCommand
+from layered_locomotion.messages import CentroidalState, FallCause, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.sim import mujoco_scene_builder as scene
 from layered_locomotion.sim.mujoco_config import MujocoSimConfig
 from layered_locomotion.terrain import terrain_rng
@@ -301,12 +301,13 @@ class MujocoSimulator(SimulationBackend):
             forces[foot] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
         return forces
 
-    def _ground_touches(self) -> tuple[np.ndarray, bool]:
+    def _ground_touches(self) -> tuple[np.ndarray, tuple[int, int] | None]:
         """One pass over the current contacts with the ground: which feet
-        penetrate it, and whether any other robot geom does (a fall)."""
+        penetrate it, and the first other robot geom that does (a fall), as
+        (robot geom, ground geom)."""
         d = self.data
         touching = [False] * len(self.foot_geoms)
-        other = False
+        other = None
         if d.ncon == 0:
             return np.array(touching), other
         # A handful of contacts: plain Python on lists beats NumPy's per-call
@@ -322,7 +323,8 @@ class MujocoSimulator(SimulationBackend):
             if dist > 0.0 or foot == -2:
                 continue
             if foot == -1:
-                other = True
+                if other is None:
+                    other = (geom2, geom1) if ground_first else (geom1, geom2)
             else:
                 touching[foot] = True
         return np.array(touching), other
@@ -358,12 +360,23 @@ class MujocoSimulator(SimulationBackend):
             contacts_active=dict(zip(robot.contact_names, touching.tolist())),
             qpos=qpos,
             qvel=qvel,
-            fallen=(not finite) or (self.config.fall_on_contact and other),
             contact_forces=dict(zip(robot.contact_names, forces)),
         )
-        if finite and not state.fallen and self._sunk(state):
-            state = replace(state, fallen=True)
-        return state
+        if not finite:
+            cause = FallCause(state.time, "non_finite")
+        elif self.config.fall_on_contact and other is not None:
+            cause = FallCause(state.time, "contact", self._contact_pair_names(*other))
+        elif self._sunk(state):
+            cause = FallCause(state.time, "sunk")
+        else:
+            return state
+        return replace(state, fallen=True, fall_cause=cause)
+
+    def _contact_pair_names(self, robot_geom: int, ground_geom: int) -> tuple[str, str]:
+        """The robot geom's body and the ground geom's name (its body's when unnamed)."""
+        m = self.model
+        ground = m.geom(ground_geom).name or m.body(int(m.geom_bodyid[ground_geom])).name
+        return m.body(int(m.geom_bodyid[robot_geom])).name, ground
 
     @staticmethod
     def _com_height_over_feet(state: RobotState) -> float:

@@ -83,8 +83,9 @@ def terrain_body(spec: mujoco.MjSpec) -> mujoco.MjsBody:
     return body if body is not None else spec.worldbody.add_body(name=TERRAIN_BODY)
 
 
-def _add_box(body: mujoco.MjsBody, *, center, half_size, friction: float, pitch: float = 0.0) -> None:
+def _add_box(body: mujoco.MjsBody, *, name: str = "", center, half_size, friction: float, pitch: float = 0.0) -> None:
     body.add_geom(
+        name=name,
         type=mujoco.mjtGeom.mjGEOM_BOX,
         pos=list(center),
         size=list(half_size),
@@ -101,13 +102,14 @@ def add_terrain(spec: mujoco.MjSpec, terrain: TerrainConfig, *, rng: np.random.G
     return terrain.build(rng).add_to_scene(spec, friction=friction)
 
 
-def add_boxes(spec: mujoco.MjSpec, boxes: list[Box], *, friction: float) -> int:
-    """Add terrain boxes to ``spec`` (static body ``terrain``); return how many."""
+def add_boxes(spec: mujoco.MjSpec, boxes: list[Box], *, friction: float, label: str = "terrain box") -> int:
+    """Add terrain boxes to ``spec`` (static body ``terrain``), named
+    ``<label> 1``, ``<label> 2``, ... (a fall's cause names them); return how many."""
     if not boxes:
         return 0
     body = terrain_body(spec)
-    for centre, half, pitch in boxes:
-        _add_box(body, center=centre, half_size=half, friction=friction, pitch=pitch)
+    for index, (centre, half, pitch) in enumerate(boxes, start=1):
+        _add_box(body, name=f"{label} {index}", center=centre, half_size=half, friction=friction, pitch=pitch)
     return len(boxes)
 
 
