@@ -84,7 +84,9 @@ class SqpOptionsConfig(StrictModel):
             smallest step (in the last Hessian's norm) that satisfies the
             constraints' linearisation: rows linear in the variables (friction
             cones, contact box, eq. 17 at the first knot) then hold exactly.
-            The call still reports ``iteration_budget``.
+            The call reports ``converged`` only if that step and the last SQP
+            step are within ``tolerance`` and every row holds, else
+            ``iteration_budget``.
     """
 
     max_iterations: PositiveInt = 20
