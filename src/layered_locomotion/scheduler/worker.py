@@ -167,6 +167,12 @@ class LayerWorker:
         self._process.join(timeout=1.0)  # let the exit code arrive
         return WorkerError(f"{self.layer} worker process died (exit code {self._process.exitcode})")
 
+    def _send(self, message: tuple) -> None:
+        try:
+            self._connection.send(message)
+        except OSError:  # BrokenPipeError, ConnectionResetError: the worker is gone
+            raise self._died() from None
+
     def _receive(self, timeout_s: float | None = None) -> tuple:
         waited = 0.0
         while not self._connection.poll(POLL_S):
@@ -177,7 +183,7 @@ class LayerWorker:
                 raise WorkerError(f"{self.layer} worker process did not answer within {timeout_s:g} s")
         try:
             reply = self._connection.recv()
-        except EOFError:
+        except (EOFError, OSError):  # the pipe closed or was reset by the dying process
             raise self._died() from None
         if reply[0] == "error":
             raise WorkerError(f"{self.layer} worker: {reply[1]}")
@@ -191,7 +197,7 @@ class LayerWorker:
 
     def reset(self, *, initial_state: Any) -> None:
         """Reset the worker's layer (waits for it)."""
-        self._connection.send(("reset", initial_state))
+        self._send(("reset", initial_state))
         self._expect("done")
         self.fallback_count = 0
 
@@ -202,7 +208,7 @@ class LayerWorker:
         planner calls) is not pickled again: the worker reuses its copy."""
         message = tuple(SAME if sent is given else given for sent, given in zip_longest(self._sent, inputs))
         self._sent = inputs
-        self._connection.send(("step", message, tick, time))
+        self._send(("step", message, tick, time))
         self._requests.append(tick)
 
     def next_tick(self) -> int | None:
