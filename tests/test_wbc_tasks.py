@@ -240,3 +240,26 @@ def test_regularization_cannot_be_dropped_and_old_keys_are_named():
     data["wbc"] = {"kind": "whole_body_qp", "weights": {"posture": 0.001}}
     with pytest.raises(ConfigError, match=r"tasks\.posture\.weight"):
         config_from_dict(data)
+
+
+def test_swing_task_stacks_the_feet_in_target_order(aliengo_wbc):
+    """Several swinging feet: the rows of each foot, in the targets' order, as
+    one foot's task gives them."""
+    wbc, state = aliengo_wbc
+    q, v, _ = _moving_state(wbc, state, seed=4)
+    terms = wbc.terms_builder.compute(q, v)
+    rng = np.random.default_rng(5)
+    names = [wbc.robot.contact_names[2], wbc.robot.contact_names[0]]
+    targets = {name: SwingSample(*rng.normal(size=(3, 3))) for name in names}
+    task = SwingFootTask(weight=10.0, kp=400.0, kd=40.0)
+    task.set_target(targets=targets)
+    both = task.objective(terms, _layout(wbc))
+    for k, name in enumerate(names):
+        task.set_target(targets={name: targets[name]})
+        one = task.objective(terms, _layout(wbc))
+        np.testing.assert_array_equal(both.a[3 * k : 3 * k + 3], one.a)
+        np.testing.assert_array_equal(both.b[3 * k : 3 * k + 3], one.b)
+        foot = terms.contact(name)
+        expected = targets[name].acceleration + 400.0 * (targets[name].position - foot.position)
+        expected = expected + 40.0 * (targets[name].velocity - foot.velocity[:3]) - foot.drift[:3]
+        np.testing.assert_allclose(one.b, expected, atol=1e-9)

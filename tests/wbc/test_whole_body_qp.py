@@ -267,3 +267,54 @@ def test_fewer_stance_contacts_and_flight_solve(airborne):
     assert set(wbc.last_forces) == set(wbc.robot.contact_names) - set(names)
     assert not any(command.contacts_active[n] for n in names)
     assert np.all(np.isfinite(command.joint_torques))
+
+
+def test_force_targets_follow_the_mpc_corner_sets():
+    """The MPC's corner forces of the stance corners, and its total: picked as
+    rows of the stacked forces when the MPC has the robot's corners, shared
+    equally (or zero when missing) when it has others — also when the same
+    stance QP saw the robot's corners before (the memo is per corner set)."""
+    from layered_locomotion.messages import MpcSolution, SolverStats
+
+    sim, planner, wbc, state = layers(FLAT_FOOT_ROBOT)
+    corners = wbc.robot.corners()
+    names = list(corners)
+    qp = wbc._stance_qp(tuple(names))
+    rng = np.random.default_rng(2)
+
+    def mpc_with(forces):
+        return MpcSolution(
+            tick=0, knot_dt=0.05, corner_forces=forces, contact_positions={}, footholds={},
+            com_position=np.zeros((3, 3)), com_velocity=np.zeros((3, 3)), angular_momentum=np.zeros((3, 3)),
+            stats=SolverStats(True, "fake", 0, 0.0),
+        )
+
+    # The robot's corners, in another order than the stance: rows in stance order.
+    robot_forces = {n: rng.normal(size=(2, len(corners[n]), 3)) for n in reversed(names)}
+    targets, total = wbc._force_targets(mpc_with(robot_forces), 1, qp)
+    np.testing.assert_array_equal(targets, np.concatenate([robot_forces[n][1] for n in names]))
+    np.testing.assert_allclose(total, sum(f[1].sum(axis=0) for f in robot_forces.values()), atol=1e-12)
+    # One point per contact, one contact missing: totals shared equally, the missing one zero.
+    point_forces = {n: rng.normal(size=(2, 1, 3)) for n in names[1:]}
+    targets, total = wbc._force_targets(mpc_with(point_forces), 0, qp)
+    expected = [np.zeros((len(corners[names[0]]), 3))]
+    expected += [np.tile(point_forces[n][0, 0] / len(corners[n]), (len(corners[n]), 1)) for n in names[1:]]
+    np.testing.assert_allclose(targets, np.concatenate(expected), atol=1e-12)
+    np.testing.assert_allclose(total, sum(f[0, 0] for f in point_forces.values()), atol=1e-12)
+    # No forces at all: zero targets and total.
+    targets, total = wbc._force_targets(mpc_with({}), 0, qp)
+    assert targets.shape == (sum(len(c) for c in corners.values()), 3) and not targets.any() and not total.any()
+
+
+def test_last_forces_are_the_last_solutions_corner_forces():
+    sim, planner, wbc, state = layers()
+    assert wbc.last_forces == {}
+    plan = planner.step(state, tick=0, time=0.0)
+    mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=weight_share(wbc))
+    wbc.step(state, plan, mpc, tick=0, time=0.0)
+    forces = wbc.last_forces
+    assert set(forces) == set(wbc.robot.contact_names)
+    total = sum(f.sum(axis=0) for f in forces.values())
+    assert total[2] == pytest.approx(9.81 * wbc.mass, rel=0.05)  # standing still: the weight
+    wbc.reset(initial_state=state)
+    assert wbc.last_forces == {}

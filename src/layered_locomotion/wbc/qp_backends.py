@@ -20,6 +20,8 @@ from layered_locomotion.wbc.qp_config import PROXSUITE, WholeBodyQpConfig
 proxsuite = portable_proxsuite.load()  # bit-identical results between processes (see that module)
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_WARM_START = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+_NO_GUESS = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
 
 
 def installed_qpsolvers() -> tuple[str, ...]:
@@ -111,12 +113,13 @@ class PersistentProxQp(QpBackend):
         )
         iterations = 0
         if self.initialized:
-            self._set_guess(proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT)
+            if self._guess is not _WARM_START:
+                self._set_guess(_WARM_START)
             self.qp.update(*args, update_preconditioner=False)
             x, status, iterations = self._run()
             if x is not None:
                 return QpResult(x, status, iterations)
-        self._set_guess(proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
+        self._set_guess(_NO_GUESS)
         self.qp.init(*args)
         x, status, more = self._run()
         self.initialized = x is not None  # never warm-start from a failed iterate
@@ -127,11 +130,14 @@ class PersistentProxQp(QpBackend):
             self.qp.settings.initial_guess = self._guess = guess
 
     def _run(self) -> tuple[np.ndarray | None, str, int]:
-        self.qp.solve()
-        info = self.qp.results.info
-        status = self._status_name(info.status)
-        x = np.array(self.qp.results.x)
-        if info.status != _SOLVED or not np.isfinite(x).all():
+        qp = self.qp
+        qp.solve()
+        results = qp.results
+        info = results.info
+        code = info.status
+        status = self._status_name(code)
+        x = np.array(results.x)  # a copy: the solver overwrites its results on the next solve
+        if code != _SOLVED or not np.isfinite(x).all():
             return None, status, int(info.iter)
         return x, status, int(info.iter)
 

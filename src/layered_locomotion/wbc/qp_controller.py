@@ -137,6 +137,7 @@ class StanceQp:
         self.problem.in_lower[: 5 * corners] = np.tile([facet_lower] * 4 + [config.min_normal_force], corners)
         self.problem.in_upper[: 5 * corners] = np.tile([0.0] * 4 + [config.max_normal_force], corners)
         self.cone = linearized_cone(mu)[:4]
+        self.mpc_corner_rows: dict[tuple, np.ndarray | bool] = {}
         self.phases: tuple[ContactPhase, ...] | None = None
         self.rotations: np.ndarray | None = None
         self.corner_rotations = np.zeros((0, 3, 3))
@@ -144,6 +145,21 @@ class StanceQp:
         self.solver = qp_backend(
             config, size=layout.size, n_eq=self.problem.eq_matrix.shape[0], n_in=self.problem.in_matrix.shape[0]
         )
+
+    def corner_rows_of(self, mpc_corner_counts: dict[str, int]) -> np.ndarray | bool:
+        """Rows of the stance corners in the MPC's corners stacked contact after
+        contact (``mpc_corner_counts``: contact -> its corners, in the MPC's
+        order), or ``False`` when the MPC lacks a stance contact or has other
+        corners for one."""
+        starts, start = {}, 0
+        for name, count in mpc_corner_counts.items():
+            starts[name], start = start, start + count
+        rows = []
+        for name, count in zip(self.layout.stance, self.layout.corner_counts):
+            if mpc_corner_counts.get(name) != count:
+                return False
+            rows.extend(range(starts[name], starts[name] + count))
+        return np.array(rows, dtype=int)
 
     def set_contact_frames(self, phases: tuple[ContactPhase, ...]) -> bool:
         """Friction rows for the planned contact frames of the stance ``phases``,
@@ -222,9 +238,20 @@ class WholeBodyQp(WholeBodyController):
         self._previous_torques: np.ndarray | None = None
         self.last_status = "not run"
         self.last_iterations = 0
-        self.last_forces: dict[str, np.ndarray] = {}
+        self._last_solution, self._last_layout = np.zeros(0), None
         self.last_accelerations = np.zeros(self.nv)
         self._initial_orientation = np.eye(3)
+        self._no_yaw_rate = np.zeros(3)
+        self._no_yaw_rate.setflags(write=False)
+
+    @property
+    def last_forces(self) -> dict[str, np.ndarray]:
+        """Contact name -> corner forces of the last solution [N], (n, 3) (built on
+        demand: most ticks nobody reads them)."""
+        layout, x = self._last_layout, self._last_solution
+        if layout is None:
+            return {}
+        return {n: x[layout.force_slice(n)].reshape(-1, 3) for n in layout.stance}
 
     def task(self, name: str) -> Task:
         """The task named ``name`` (its key under ``wbc.tasks``)."""
@@ -239,6 +266,7 @@ class WholeBodyQp(WholeBodyController):
         self.fallback_count = 0
         self._stance_qps.clear()
         self._previous_torques = None
+        self._last_solution, self._last_layout = np.zeros(0), None
         if initial_state.qpos is None:
             raise ConfigError("the whole_body_qp controller needs a full-body state (qpos)", path="sim")
         q, _ = self.robot.mujoco_to_pinocchio(initial_state.qpos, initial_state.qvel)
@@ -252,9 +280,10 @@ class WholeBodyQp(WholeBodyController):
             raise ConfigError("the whole_body_qp controller needs a full-body state (qpos, qvel)", path="sim")
         q, v = self.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
         terms = self.terms_builder.compute(q, v)
-        phases = [(n, plan.contact_plan.active_phase(n, time)) for n in self.robot.contact_names]
-        stance_phases = tuple(phase for _, phase in phases if phase is not None)
-        stance = tuple(n for n, phase in phases if phase is not None)
+        names, active_phase = self.robot.contact_names, plan.contact_plan.active_phase
+        phases = [active_phase(n, time) for n in names]
+        stance_phases = tuple(phase for phase in phases if phase is not None)
+        stance = tuple(n for n, phase in zip(names, phases) if phase is not None)
         qp = self._stance_qp(stance)
         frames_changed = qp.set_contact_frames(stance_phases)
         references = self._references(terms, plan, mpc, qp, tick=tick, time=time)
@@ -269,13 +298,13 @@ class WholeBodyQp(WholeBodyController):
             x, status, iterations = None, f"error: {type(error).__name__}: {error}", 0
             qp.solver.forget()
         self.last_status, self.last_iterations = status, iterations
-        contacts_active = {n: phase is not None for n, phase in phases}
+        contacts_active = {n: phase is not None for n, phase in zip(names, phases)}
         if x is None:
             return self._fallback(terms, tick=tick, contacts_active=contacts_active)
         accelerations = x[: self.nv]
         torques = self._torques(terms, qp, x)
         self.last_accelerations = accelerations
-        self.last_forces = {n: x[qp.layout.force_slice(n)].reshape(-1, 3) for n in stance}
+        self._last_solution, self._last_layout = x, qp.layout
         self._previous_torques = torques
         if not self.config.joint_references:
             return WbcCommand(tick=tick, joint_torques=torques, contacts_active=contacts_active)
@@ -316,15 +345,15 @@ class WholeBodyQp(WholeBodyController):
     ) -> TaskReferences:
         """What the plan and the MPC ask of the tasks at this tick."""
         knot = self._knot_in_effect(mpc, tick)
-        knot_forces = {name: forces[knot] for name, forces in mpc.corner_forces.items()}
-        # = mpc.total_force(knot), from the forces already picked.
-        total_force = np.concatenate(list(knot_forces.values())).sum(axis=0) if knot_forces else np.zeros(3)
+        corner_forces, total_force = self._force_targets(mpc, knot, qp)
         com, velocity, angular_momentum = self._mpc_prediction(mpc, time=time)
         orientation = base_orientation_reference(plan, time)
         if orientation is None:  # e.g. the stand planner: keep the initial heading
             base_orientation, yaw_rate = self._initial_orientation, 0.0
         else:
             base_orientation, yaw_rate = orientation
+        # A shared read-only zero while the plan asks no yaw rate (the tasks do not write it).
+        angular_velocity = self._no_yaw_rate if yaw_rate == 0.0 else np.array([0.0, 0.0, yaw_rate])
         trajectories = plan.swing_trajectories
         swing = {
             name: trajectories[name].sample(time)
@@ -335,18 +364,39 @@ class WholeBodyQp(WholeBodyController):
             time=time,
             layout=qp.layout,
             corner_rotations=qp.corner_rotations,
-            corner_forces=self._force_targets(knot_forces, qp.layout),
+            corner_forces=corner_forces,
             total_force=total_force,
             com_position=com,
             com_velocity=velocity,
             angular_momentum=angular_momentum,
             base_orientation=base_orientation,
-            base_angular_velocity=np.array([0.0, 0.0, yaw_rate]),
+            base_angular_velocity=angular_velocity,
             swing=swing,
         )
 
-    def _force_targets(self, knot_forces: dict[str, np.ndarray], layout: VariableLayout) -> np.ndarray:
-        """The MPC's corner forces of the stance corners, (n_corners, 3)."""
+    def _force_targets(self, mpc: MpcSolution, knot: int, qp: StanceQp) -> tuple[np.ndarray, np.ndarray]:
+        """The MPC's forces at ``knot`` [N]: of the stance corners (n_corners, 3),
+        and their total over all of the MPC's corners (3,) (``mpc.total_force(knot)``)."""
+        forces = mpc.corner_forces
+        if not forces:
+            return self._force_targets_by_contact({}, qp.layout), np.zeros(3)
+        # The MPC's corners stacked in one array; the stance corners are rows of it
+        # when the MPC has the robot's corners (the rows memoised per corner set).
+        stacked = np.concatenate([f[knot] for f in forces.values()])
+        key = tuple((name, f.shape[1]) for name, f in forces.items())
+        rows = qp.mpc_corner_rows.get(key)
+        if rows is None:
+            rows = qp.mpc_corner_rows[key] = qp.corner_rows_of(dict(key))
+        if isinstance(rows, bool):  # the MPC's corners differ from the robot's
+            targets = self._force_targets_by_contact({name: f[knot] for name, f in forces.items()}, qp.layout)
+        else:
+            targets = stacked[rows]
+        return targets, stacked.sum(axis=0)
+
+    def _force_targets_by_contact(self, knot_forces: dict[str, np.ndarray], layout: VariableLayout) -> np.ndarray:
+        """The MPC's corner forces of the stance corners, (n_corners, 3), when the
+        MPC's corners per contact are not the robot's: a contact the MPC has
+        with other corners gets its total shared equally, a missing one zero."""
         targets = []
         for name, count in zip(layout.stance, layout.corner_counts):
             forces = knot_forces[name] if name in knot_forces else np.zeros((1, 3))

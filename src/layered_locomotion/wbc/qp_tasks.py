@@ -409,17 +409,17 @@ class SwingFootTask(AccelerationTask):
     def objective(self, terms, layout):
         if not self._targets:  # all feet in stance: the common case, kept cheap
             return self._objective(np.zeros((0, layout.nv)), np.zeros(0), slice(0, layout.nv))
-        rows_a, rows_b = [], []
-        for name, (position, velocity, acceleration) in self._targets.items():
-            contact = terms.contact(name)
-            desired = self.pd_acceleration(
-                np.asarray(position) - contact.position,
-                np.asarray(velocity) - contact.velocity[:3],
-                feedforward=np.asarray(acceleration),
-            )
-            rows_a.append(contact.jacobian[:3])
-            rows_b.append(desired - contact.drift[:3])
-        return self._objective(np.vstack(rows_a), np.concatenate(rows_b), slice(0, layout.nv))
+        # All swinging feet at once: (n_swing, 3) targets against the stacked contact terms.
+        index = terms.contact_index
+        ids = [index[name] for name in self._targets]
+        samples = np.array(list(self._targets.values()), dtype=float)  # (n_swing, 3 [p, v, a], 3)
+        desired = self.pd_acceleration(
+            samples[:, 0] - terms.contact_positions[ids],
+            samples[:, 1] - terms.contact_velocities[ids, :3],
+            feedforward=samples[:, 2],
+        )
+        a = terms.contact_jacobians[ids, :3].reshape(-1, layout.nv)
+        return self._objective(a, (desired - terms.contact_drifts[ids, :3]).ravel(), slice(0, layout.nv))
 
 
 class PostureTask(FixedHessianTask):
