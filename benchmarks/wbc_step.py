@@ -1,6 +1,6 @@
 """Time one whole-body QP step, its QP solvers, and placo's DynamicsSolver on the same problems.
 
-    python benchmarks/wbc_step.py --robot aliengo [--steps 300] [--solvers proxsuite piqp ...]
+    python benchmarks/wbc_step.py --robot aliengo [--steps 300] [--solvers proxsuite piqp ...] [--phases]
 
 The robot stands (stand planner contacts, a constant MPC asking each corner
 for its share of the weight) in MuJoCo for ``--settle`` s; then, for
@@ -14,7 +14,12 @@ default, and each solver qpsolvers has installed, or those of ``--solvers``),
 each step timed, its torques compared with the default's on the same state.
 Prints JSON: median and p95 of each [µs], the ratio, and per solver the
 replay's median / p95 [µs], the largest torque difference to ``proxsuite``
-[N m] and the fallbacks; and the solvers' table on stderr.
+[N m] and the fallbacks; and the solvers' table on stderr. ``--phases``
+adds the median time of each phase of the step over the replayed states
+(MuJoCo → Pinocchio conversion, Pinocchio terms, contact phases and stance
+QP, task references, cost, constraints, QP solve, torques and command),
+timed by running the step's own pieces in its order on a fresh controller
+(its torques are checked against the step's).
 Run from the repository root (ergoCub's model path is relative to it).
 """
 
@@ -79,6 +84,53 @@ def compare_solvers(robot: str, solvers: list[str], initial_state, plan, recorde
             "fallbacks": run["fallbacks"],
         }
         for name, run in runs.items()
+    }
+
+
+PHASES = ("conversion", "pinocchio", "stance", "references", "cost", "constraints", "qp_solve", "torques_command")
+
+
+def phase_breakdown(robot: str, initial_state, plan, recorded, reference_torques, *, timed_from: int) -> dict:
+    """Median time [µs] of each phase of ``WholeBodyQp.step`` (its pieces called
+    in its order, timed between), and the largest torque difference to the
+    step's own ``reference_torques`` [N m] (0: the pieces are the step)."""
+    wbc = build_layer(config_from_dict(stack_data(robot)), "wbc", rng=np.random.default_rng(0))
+    wbc.reset(initial_state=initial_state)
+    clock = time.perf_counter
+    samples, torques = [], []
+    for state, tick, now in recorded:
+        mpc = constant_mpc(state, wbc, tick)
+        t0 = clock()
+        q, v = wbc.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
+        t1 = clock()
+        terms = wbc.terms_builder.compute(q, v)
+        t2 = clock()
+        phases = [plan.contact_plan.active_phase(n, now) for n in wbc.robot.contact_names]
+        stance = tuple(n for n, phase in zip(wbc.robot.contact_names, phases) if phase is not None)
+        qp = wbc._stance_qp(stance)
+        frames_changed = qp.set_contact_frames(tuple(phase for phase in phases if phase is not None))
+        t3 = clock()
+        references = wbc._references(terms, plan, mpc, qp, tick=tick, time=now)
+        for task in wbc.tasks:
+            task.follow(references)
+        if frames_changed:
+            qp.rebuild_fixed_hessian(wbc.fixed_tasks)
+        t4 = clock()
+        wbc._fill_cost(terms, qp)
+        t5 = clock()
+        wbc._fill_constraints(terms, qp)
+        t6 = clock()
+        x, _, _ = qp.solver.solve(qp.problem)
+        t7 = clock()
+        command = wbc._command(terms, qp, x, tick=tick, contacts_active={})
+        t8 = clock()
+        samples.append(np.diff([t0, t1, t2, t3, t4, t5, t6, t7, t8]))
+        torques.append(command.joint_torques)
+    medians = np.median(np.array(samples[timed_from:]), axis=0) * 1e6
+    return {
+        **{name: float(value) for name, value in zip(PHASES, medians)},
+        "sum_us": float(medians.sum()),
+        "max_torque_difference_to_step_Nm": float(np.abs(np.array(torques) - reference_torques).max()),
     }
 
 
@@ -211,6 +263,7 @@ def main() -> int:
         "--solvers", nargs="*", default=None, help="qpsolvers solvers to compare (default: all installed)"
     )
     parser.add_argument("--no-placo", action="store_true", help="skip placo's DynamicsSolver")
+    parser.add_argument("--phases", action="store_true", help="time each phase of the step on the replayed states")
     args = parser.parse_args()
 
     planner, wbc, sim = build(args.robot)
@@ -259,6 +312,11 @@ def main() -> int:
     table = compare_solvers(args.robot, solvers, initial_state, plan, recorded, timed_from=settle_ticks)
     result["qp_solvers"] = table
     print_solver_table(args.robot, table)
+    if args.phases:
+        reference = replay(args.robot, "proxsuite", initial_state, plan, recorded)["torques"]
+        result["phases_median_us"] = phase_breakdown(
+            args.robot, initial_state, plan, recorded, reference, timed_from=settle_ticks
+        )
     if args.no_placo:
         print(json.dumps(result, indent=2))
         return 0

@@ -291,7 +291,8 @@ class WholeBodyQp(WholeBodyController):
             task.follow(references)
         if frames_changed:
             qp.rebuild_fixed_hessian(self.fixed_tasks)
-        self._build(terms, qp)
+        self._fill_cost(terms, qp)
+        self._fill_constraints(terms, qp)
         try:
             x, status, iterations = qp.solver.solve(qp.problem)
         except Exception as error:  # backends raise ValueError/RuntimeError/their own on bad input
@@ -301,6 +302,13 @@ class WholeBodyQp(WholeBodyController):
         contacts_active = {n: phase is not None for n, phase in zip(names, phases)}
         if x is None:
             return self._fallback(terms, tick=tick, contacts_active=contacts_active)
+        return self._command(terms, qp, x, tick=tick, contacts_active=contacts_active)
+
+    # ------------------------------------------------------------------ pieces
+
+    def _command(self, terms: RobotTerms, qp: StanceQp, x: np.ndarray, *, tick: int, contacts_active) -> WbcCommand:
+        """The command of the solution ``x`` (and the ``last_*`` it leaves)."""
+        q, v = terms.q, terms.v
         accelerations = x[: self.nv]
         torques = self._torques(terms, qp, x)
         self.last_accelerations = accelerations
@@ -319,8 +327,6 @@ class WholeBodyQp(WholeBodyController):
             joint_velocities=joint_velocities,
             contacts_active=contacts_active,
         )
-
-    # ------------------------------------------------------------------ pieces
 
     def _stance_qp(self, stance: tuple[str, ...]) -> StanceQp:
         qp = self._stance_qps.get(stance)
@@ -419,9 +425,9 @@ class WholeBodyQp(WholeBodyController):
             blend @ mpc.angular_momentum[k : k + 2],
         )
 
-    def _build(self, terms: RobotTerms, qp: StanceQp) -> None:
-        """Fill ``qp.problem`` in place for this tick."""
-        self._fill_cost(terms, qp)
+    def _fill_constraints(self, terms: RobotTerms, qp: StanceQp) -> None:
+        """Fill the constraints of ``qp.problem`` in place for this tick (the
+        friction rows are set with the contact frames)."""
         nv, problem = self.nv, qp.problem
         mass_matrix, bias = terms.mass_matrix, terms.bias
         corner_jacobians = terms.corner_jacobians[qp.corner_rows]  # the J_k of Σ J_kᵀ f_k
