@@ -94,6 +94,33 @@ def _as_slice_if_contiguous(indices: list[int]) -> slice | np.ndarray:
     return np.array(indices, dtype=int)
 
 
+class _ProblemBlocks:
+    """Views of the blocks of a :class:`QpProblem` that change every tick (a
+    slice costs as much as the small copy into it: made once per stance set).
+
+    Cost: ``acceleration_hessian`` (``v̇`` block of H) and its part of the
+    fixed tasks, ``acceleration_gradient``, ``force_gradient``. Equalities:
+    ``base_*`` (the 6 floating-base rows: ``v̇`` and force columns, right-hand
+    side), ``held_*`` (the contact rows). Inequalities: ``torque_*`` (the joint
+    torque rows: columns, bounds).
+    """
+
+    def __init__(self, problem: QpProblem, fixed_hessian: np.ndarray, *, nv: int, torque_rows: slice) -> None:
+        self.acceleration_hessian = problem.hessian[:nv, :nv]
+        self.fixed_acceleration_hessian = fixed_hessian[:nv, :nv]
+        self.acceleration_gradient = problem.gradient[:nv]
+        self.force_gradient = problem.gradient[nv:]
+        self.base_accelerations = problem.eq_matrix[:6, :nv]
+        self.base_forces = problem.eq_matrix[:6, nv:]
+        self.base_rhs = problem.eq_vector[:6]
+        self.held_accelerations = problem.eq_matrix[6:, :nv]
+        self.held_rhs = problem.eq_vector[6:]
+        self.torque_accelerations = problem.in_matrix[torque_rows, :nv]
+        self.torque_forces = problem.in_matrix[torque_rows, nv:]
+        self.torque_lower = problem.in_lower[torque_rows]
+        self.torque_upper = problem.in_upper[torque_rows]
+
+
 class StanceQp:
     """The QP of one stance set, kept across ticks (see the module doc).
 
@@ -142,6 +169,7 @@ class StanceQp:
         self.rotations: np.ndarray | None = None
         self.corner_rotations = np.zeros((0, 3, 3))
         self.fixed_hessian = np.zeros_like(self.problem.hessian)
+        self.blocks = _ProblemBlocks(self.problem, self.fixed_hessian, nv=layout.nv, torque_rows=self.torque_rows)
         self.solver = qp_backend(
             config, size=layout.size, n_eq=self.problem.eq_matrix.shape[0], n_in=self.problem.in_matrix.shape[0]
         )
@@ -427,32 +455,33 @@ class WholeBodyQp(WholeBodyController):
 
     def _fill_constraints(self, terms: RobotTerms, qp: StanceQp) -> None:
         """Fill the constraints of ``qp.problem`` in place for this tick (the
-        friction rows are set with the contact frames)."""
-        nv, problem = self.nv, qp.problem
+        friction rows are set with the contact frames), through the blocks of
+        :class:`StanceQp` (views made once)."""
+        blocks = qp.blocks
         mass_matrix, bias = terms.mass_matrix, terms.bias
         corner_jacobians = terms.corner_jacobians[qp.corner_rows]  # the J_k of Σ J_kᵀ f_k
         # Floating-base rows of the dynamics: M_b v̇ − Σ J_bᵀ f = −h_b.
-        problem.eq_matrix[:6, :nv] = mass_matrix[:6]
-        np.negative(corner_jacobians[:, :6].T, out=problem.eq_matrix[:6, nv:])
-        np.negative(bias[:6], out=problem.eq_vector[:6])
+        blocks.base_accelerations[:] = mass_matrix[:6]
+        np.negative(corner_jacobians[:, :6].T, out=blocks.base_forces)
+        np.negative(bias[:6], out=blocks.base_rhs)
         # Contacts held: J v̇ = −Kd ẋ − Kp e − J̇ v (3 rows for a point foot, 6 for a flat one).
-        problem.eq_matrix[6:, :nv] = terms.contact_jacobians[qp.held_ids, qp.held_axis]
-        problem.eq_vector[6:] = self._held_contact_rhs(terms, qp)
+        blocks.held_accelerations[:] = terms.contact_jacobians[qp.held_ids, qp.held_axis]
+        blocks.held_rhs[:] = self._held_contact_rhs(terms, qp)
         # Torque limits: −τ_max ≤ M_j v̇ + h_j − Σ J_jᵀ f ≤ τ_max.
-        rows = qp.torque_rows
-        problem.in_matrix[rows, :nv] = mass_matrix[6:]
-        np.negative(corner_jacobians[:, 6:].T, out=problem.in_matrix[rows, nv:])
-        np.subtract(-self.torque_limits, bias[6:], out=problem.in_lower[rows])
-        np.subtract(self.torque_limits, bias[6:], out=problem.in_upper[rows])
+        blocks.torque_accelerations[:] = mass_matrix[6:]
+        np.negative(corner_jacobians[:, 6:].T, out=blocks.torque_forces)
+        joint_bias = bias[6:]
+        np.subtract(self._lowest_torques, joint_bias, out=blocks.torque_lower)
+        np.subtract(self.torque_limits, joint_bias, out=blocks.torque_upper)
 
     def _fill_cost(self, terms: RobotTerms, qp: StanceQp) -> None:
         """``H = fixed + SᵀS`` on the acceleration block, ``g = −Sᵀs + fixed tasks'``."""
-        nv, layout, problem = self.nv, qp.layout, qp.problem
+        layout, blocks = qp.layout, qp.blocks
         rows, targets = stacked_acceleration_rows(self.acceleration_tasks, terms, layout)
-        np.add(qp.fixed_hessian[:nv, :nv], rows.T @ rows, out=problem.hessian[:nv, :nv])
-        gradient = problem.gradient
-        np.negative(rows.T @ targets, out=gradient[:nv])
-        gradient[nv:] = 0.0
+        np.add(blocks.fixed_acceleration_hessian, rows.T @ rows, out=blocks.acceleration_hessian)
+        np.negative(rows.T @ targets, out=blocks.acceleration_gradient)
+        blocks.force_gradient[:] = 0.0
+        gradient = qp.problem.gradient
         for task in self.fixed_tasks:
             if task.weight != 0.0:
                 task.add_gradient(gradient, terms, layout)
