@@ -12,7 +12,9 @@ orientation, posture tasks, torque limits) and timed on ``update_kinematics`` +
 ``whole_body_qp`` per QP solver (``wbc.qp_solver``: ``proxsuite``, the
 default, and each solver qpsolvers has installed, or those of ``--solvers``),
 each step timed, its torques compared with the default's on the same state.
-Prints JSON: median and p95 of each [µs], the ratio, and per solver the
+Prints JSON: median and p95 of each [µs], the ratios (closed loop and
+``proxsuite`` replay over placo: the replay, like placo's loop, runs the
+states back to back), and per solver the
 replay's median / p95 [µs], the largest torque difference to ``proxsuite``
 [N m] and the fallbacks; and the solvers' table on stderr. ``--phases``
 adds the median time of each phase of the step over the replayed states
@@ -338,7 +340,11 @@ def main() -> int:
             placo_times.append(time.perf_counter() - began)
             failures += int(not out.success)
         result["placo_dynamics_solver"] = {**stats_us(placo_times), "failures": failures}
-        result["ratio_median_ours_over_placo"] = result["whole_body_qp"]["median_us"] / result["placo_dynamics_solver"]["median_us"]
+        placo_median = result["placo_dynamics_solver"]["median_us"]
+        result["ratio_median_ours_over_placo"] = result["whole_body_qp"]["median_us"] / placo_median
+        # Like for like: placo is timed on the recorded states in a tight loop, as the replay is
+        # (the closed loop's MuJoCo steps between WBC ticks leave the caches cold).
+        result["ratio_replay_median_over_placo"] = table["proxsuite"]["median_us"] / placo_median
     except Exception as error:  # placo cannot load every model; report, do not crash
         result["placo_dynamics_solver"] = {"error": f"{type(error).__name__}: {error}"}
     print(json.dumps(result, indent=2))

@@ -25,9 +25,11 @@ it), warm-started from its previous solution and updated with
 
 Speed (the step runs at the WBC rate, and at these sizes numpy's per-call
 overhead, not arithmetic, is the cost): each stance set keeps a
-:class:`StanceQp` with preallocated matrices filled in place, index arrays
-for its rows and columns, and the parts that change only with the planned
-contact frames (friction rows, force/posture/regularisation Hessians); see
+:class:`StanceQp` with preallocated matrices filled in place through views
+of their per-tick blocks made once, index arrays for its rows and columns,
+the rows of its corners in the MPC's stacked forces, and the parts that
+change only with the planned contact frames (friction rows,
+force/posture/regularisation Hessians); see
 :mod:`.qp_tasks` for the cost assembly and :mod:`.qp_model` for the terms.
 
 Fallback (counted in :attr:`WholeBodyQp.fallback_count`): when the solver finds
