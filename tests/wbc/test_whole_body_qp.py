@@ -276,7 +276,7 @@ def test_force_targets_follow_the_mpc_corner_sets():
     stance QP saw the robot's corners before (the memo is per corner set)."""
     from layered_locomotion.messages import MpcSolution, SolverStats
 
-    sim, planner, wbc, state = layers(FLAT_FOOT_ROBOT)
+    _, _, wbc, _ = layers(FLAT_FOOT_ROBOT)
     corners = wbc.robot.corners()
     names = list(corners)
     qp = wbc._stance_qp(tuple(names))
@@ -307,7 +307,7 @@ def test_force_targets_follow_the_mpc_corner_sets():
 
 
 def test_last_forces_are_the_last_solutions_corner_forces():
-    sim, planner, wbc, state = layers()
+    _, planner, wbc, state = layers()
     assert wbc.last_forces == {}
     plan = planner.step(state, tick=0, time=0.0)
     mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=weight_share(wbc))
