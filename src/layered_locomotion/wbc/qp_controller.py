@@ -25,9 +25,11 @@ it), warm-started from its previous solution and updated with
 
 Speed (the step runs at the WBC rate, and at these sizes numpy's per-call
 overhead, not arithmetic, is the cost): each stance set keeps a
-:class:`StanceQp` with preallocated matrices filled in place, index arrays
-for its rows and columns, and the parts that change only with the planned
-contact frames (friction rows, force/posture/regularisation Hessians); see
+:class:`StanceQp` with preallocated matrices filled in place through views
+of their per-tick blocks made once, index arrays for its rows and columns,
+the rows of its corners in the MPC's stacked forces, and the parts that
+change only with the planned contact frames (friction rows,
+force/posture/regularisation Hessians); see
 :mod:`.qp_tasks` for the cost assembly and :mod:`.qp_model` for the terms.
 
 Fallback (counted in :attr:`WholeBodyQp.fallback_count`): when the solver finds
@@ -94,6 +96,33 @@ def _as_slice_if_contiguous(indices: list[int]) -> slice | np.ndarray:
     return np.array(indices, dtype=int)
 
 
+class _ProblemBlocks:
+    """Views of the blocks of a :class:`QpProblem` that change every tick (a
+    slice costs as much as the small copy into it: made once per stance set).
+
+    Cost: ``acceleration_hessian`` (``v̇`` block of H) and its part of the
+    fixed tasks, ``acceleration_gradient``, ``force_gradient``. Equalities:
+    ``base_*`` (the 6 floating-base rows: ``v̇`` and force columns, right-hand
+    side), ``held_*`` (the contact rows). Inequalities: ``torque_*`` (the joint
+    torque rows: columns, bounds).
+    """
+
+    def __init__(self, problem: QpProblem, fixed_hessian: np.ndarray, *, nv: int, torque_rows: slice) -> None:
+        self.acceleration_hessian = problem.hessian[:nv, :nv]
+        self.fixed_acceleration_hessian = fixed_hessian[:nv, :nv]
+        self.acceleration_gradient = problem.gradient[:nv]
+        self.force_gradient = problem.gradient[nv:]
+        self.base_accelerations = problem.eq_matrix[:6, :nv]
+        self.base_forces = problem.eq_matrix[:6, nv:]
+        self.base_rhs = problem.eq_vector[:6]
+        self.held_accelerations = problem.eq_matrix[6:, :nv]
+        self.held_rhs = problem.eq_vector[6:]
+        self.torque_accelerations = problem.in_matrix[torque_rows, :nv]
+        self.torque_forces = problem.in_matrix[torque_rows, nv:]
+        self.torque_lower = problem.in_lower[torque_rows]
+        self.torque_upper = problem.in_upper[torque_rows]
+
+
 class StanceQp:
     """The QP of one stance set, kept across ticks (see the module doc).
 
@@ -137,13 +166,30 @@ class StanceQp:
         self.problem.in_lower[: 5 * corners] = np.tile([facet_lower] * 4 + [config.min_normal_force], corners)
         self.problem.in_upper[: 5 * corners] = np.tile([0.0] * 4 + [config.max_normal_force], corners)
         self.cone = linearized_cone(mu)[:4]
+        self.mpc_corner_rows: dict[tuple, np.ndarray | bool] = {}
         self.phases: tuple[ContactPhase, ...] | None = None
         self.rotations: np.ndarray | None = None
         self.corner_rotations = np.zeros((0, 3, 3))
         self.fixed_hessian = np.zeros_like(self.problem.hessian)
+        self.blocks = _ProblemBlocks(self.problem, self.fixed_hessian, nv=layout.nv, torque_rows=self.torque_rows)
         self.solver = qp_backend(
             config, size=layout.size, n_eq=self.problem.eq_matrix.shape[0], n_in=self.problem.in_matrix.shape[0]
         )
+
+    def corner_rows_of(self, mpc_corner_counts: dict[str, int]) -> np.ndarray | bool:
+        """Rows of the stance corners in the MPC's corners stacked contact after
+        contact (``mpc_corner_counts``: contact -> its corners, in the MPC's
+        order), or ``False`` when the MPC lacks a stance contact or has other
+        corners for one."""
+        starts, start = {}, 0
+        for name, count in mpc_corner_counts.items():
+            starts[name], start = start, start + count
+        rows = []
+        for name, count in zip(self.layout.stance, self.layout.corner_counts):
+            if mpc_corner_counts.get(name) != count:
+                return False
+            rows.extend(range(starts[name], starts[name] + count))
+        return np.array(rows, dtype=int)
 
     def set_contact_frames(self, phases: tuple[ContactPhase, ...]) -> bool:
         """Friction rows for the planned contact frames of the stance ``phases``,
@@ -222,9 +268,20 @@ class WholeBodyQp(WholeBodyController):
         self._previous_torques: np.ndarray | None = None
         self.last_status = "not run"
         self.last_iterations = 0
-        self.last_forces: dict[str, np.ndarray] = {}
+        self._last_solution, self._last_layout = np.zeros(0), None
         self.last_accelerations = np.zeros(self.nv)
         self._initial_orientation = np.eye(3)
+        self._no_yaw_rate = np.zeros(3)
+        self._no_yaw_rate.setflags(write=False)
+
+    @property
+    def last_forces(self) -> dict[str, np.ndarray]:
+        """Contact name -> corner forces of the last solution [N], (n, 3) (built on
+        demand: most ticks nobody reads them)."""
+        layout, x = self._last_layout, self._last_solution
+        if layout is None:
+            return {}
+        return {n: x[layout.force_slice(n)].reshape(-1, 3) for n in layout.stance}
 
     def task(self, name: str) -> Task:
         """The task named ``name`` (its key under ``wbc.tasks``)."""
@@ -239,6 +296,7 @@ class WholeBodyQp(WholeBodyController):
         self.fallback_count = 0
         self._stance_qps.clear()
         self._previous_torques = None
+        self._last_solution, self._last_layout = np.zeros(0), None
         if initial_state.qpos is None:
             raise ConfigError("the whole_body_qp controller needs a full-body state (qpos)", path="sim")
         q, _ = self.robot.mujoco_to_pinocchio(initial_state.qpos, initial_state.qvel)
@@ -252,9 +310,10 @@ class WholeBodyQp(WholeBodyController):
             raise ConfigError("the whole_body_qp controller needs a full-body state (qpos, qvel)", path="sim")
         q, v = self.robot.mujoco_to_pinocchio(state.qpos, state.qvel)
         terms = self.terms_builder.compute(q, v)
-        phases = [(n, plan.contact_plan.active_phase(n, time)) for n in self.robot.contact_names]
-        stance_phases = tuple(phase for _, phase in phases if phase is not None)
-        stance = tuple(n for n, phase in phases if phase is not None)
+        names, active_phase = self.robot.contact_names, plan.contact_plan.active_phase
+        phases = [active_phase(n, time) for n in names]
+        stance_phases = tuple(phase for phase in phases if phase is not None)
+        stance = tuple(n for n, phase in zip(names, phases) if phase is not None)
         qp = self._stance_qp(stance)
         frames_changed = qp.set_contact_frames(stance_phases)
         references = self._references(terms, plan, mpc, qp, tick=tick, time=time)
@@ -262,20 +321,28 @@ class WholeBodyQp(WholeBodyController):
             task.follow(references)
         if frames_changed:
             qp.rebuild_fixed_hessian(self.fixed_tasks)
-        self._build(terms, qp)
+        self._fill_cost(terms, qp)
+        self._fill_constraints(terms, qp)
         try:
             x, status, iterations = qp.solver.solve(qp.problem)
         except Exception as error:  # backends raise ValueError/RuntimeError/their own on bad input
             x, status, iterations = None, f"error: {type(error).__name__}: {error}", 0
             qp.solver.forget()
         self.last_status, self.last_iterations = status, iterations
-        contacts_active = {n: phase is not None for n, phase in phases}
+        contacts_active = {n: phase is not None for n, phase in zip(names, phases)}
         if x is None:
             return self._fallback(terms, tick=tick, contacts_active=contacts_active)
+        return self._command(terms, qp, x, tick=tick, contacts_active=contacts_active)
+
+    # ------------------------------------------------------------------ pieces
+
+    def _command(self, terms: RobotTerms, qp: StanceQp, x: np.ndarray, *, tick: int, contacts_active) -> WbcCommand:
+        """The command of the solution ``x`` (and the ``last_*`` it leaves)."""
+        q, v = terms.q, terms.v
         accelerations = x[: self.nv]
         torques = self._torques(terms, qp, x)
         self.last_accelerations = accelerations
-        self.last_forces = {n: x[qp.layout.force_slice(n)].reshape(-1, 3) for n in stance}
+        self._last_solution, self._last_layout = x, qp.layout
         self._previous_torques = torques
         if not self.config.joint_references:
             return WbcCommand(tick=tick, joint_torques=torques, contacts_active=contacts_active)
@@ -290,8 +357,6 @@ class WholeBodyQp(WholeBodyController):
             joint_velocities=joint_velocities,
             contacts_active=contacts_active,
         )
-
-    # ------------------------------------------------------------------ pieces
 
     def _stance_qp(self, stance: tuple[str, ...]) -> StanceQp:
         qp = self._stance_qps.get(stance)
@@ -316,15 +381,15 @@ class WholeBodyQp(WholeBodyController):
     ) -> TaskReferences:
         """What the plan and the MPC ask of the tasks at this tick."""
         knot = self._knot_in_effect(mpc, tick)
-        knot_forces = {name: forces[knot] for name, forces in mpc.corner_forces.items()}
-        # = mpc.total_force(knot), from the forces already picked.
-        total_force = np.concatenate(list(knot_forces.values())).sum(axis=0) if knot_forces else np.zeros(3)
+        corner_forces, total_force = self._force_targets(mpc, knot, qp)
         com, velocity, angular_momentum = self._mpc_prediction(mpc, time=time)
         orientation = base_orientation_reference(plan, time)
         if orientation is None:  # e.g. the stand planner: keep the initial heading
             base_orientation, yaw_rate = self._initial_orientation, 0.0
         else:
             base_orientation, yaw_rate = orientation
+        # A shared read-only zero while the plan asks no yaw rate (the tasks do not write it).
+        angular_velocity = self._no_yaw_rate if yaw_rate == 0.0 else np.array([0.0, 0.0, yaw_rate])
         trajectories = plan.swing_trajectories
         swing = {
             name: trajectories[name].sample(time)
@@ -335,18 +400,39 @@ class WholeBodyQp(WholeBodyController):
             time=time,
             layout=qp.layout,
             corner_rotations=qp.corner_rotations,
-            corner_forces=self._force_targets(knot_forces, qp.layout),
+            corner_forces=corner_forces,
             total_force=total_force,
             com_position=com,
             com_velocity=velocity,
             angular_momentum=angular_momentum,
             base_orientation=base_orientation,
-            base_angular_velocity=np.array([0.0, 0.0, yaw_rate]),
+            base_angular_velocity=angular_velocity,
             swing=swing,
         )
 
-    def _force_targets(self, knot_forces: dict[str, np.ndarray], layout: VariableLayout) -> np.ndarray:
-        """The MPC's corner forces of the stance corners, (n_corners, 3)."""
+    def _force_targets(self, mpc: MpcSolution, knot: int, qp: StanceQp) -> tuple[np.ndarray, np.ndarray]:
+        """The MPC's forces at ``knot`` [N]: of the stance corners (n_corners, 3),
+        and their total over all of the MPC's corners (3,) (``mpc.total_force(knot)``)."""
+        forces = mpc.corner_forces
+        if not forces:
+            return self._force_targets_by_contact({}, qp.layout), np.zeros(3)
+        # The MPC's corners stacked in one array; the stance corners are rows of it
+        # when the MPC has the robot's corners (the rows memoised per corner set).
+        stacked = np.concatenate([f[knot] for f in forces.values()])
+        key = tuple((name, f.shape[1]) for name, f in forces.items())
+        rows = qp.mpc_corner_rows.get(key)
+        if rows is None:
+            rows = qp.mpc_corner_rows[key] = qp.corner_rows_of(dict(key))
+        if isinstance(rows, bool):  # the MPC's corners differ from the robot's
+            targets = self._force_targets_by_contact({name: f[knot] for name, f in forces.items()}, qp.layout)
+        else:
+            targets = stacked[rows]
+        return targets, stacked.sum(axis=0)
+
+    def _force_targets_by_contact(self, knot_forces: dict[str, np.ndarray], layout: VariableLayout) -> np.ndarray:
+        """The MPC's corner forces of the stance corners, (n_corners, 3), when the
+        MPC's corners per contact are not the robot's: a contact the MPC has
+        with other corners gets its total shared equally, a missing one zero."""
         targets = []
         for name, count in zip(layout.stance, layout.corner_counts):
             forces = knot_forces[name] if name in knot_forces else np.zeros((1, 3))
@@ -369,34 +455,35 @@ class WholeBodyQp(WholeBodyController):
             blend @ mpc.angular_momentum[k : k + 2],
         )
 
-    def _build(self, terms: RobotTerms, qp: StanceQp) -> None:
-        """Fill ``qp.problem`` in place for this tick."""
-        self._fill_cost(terms, qp)
-        nv, problem = self.nv, qp.problem
+    def _fill_constraints(self, terms: RobotTerms, qp: StanceQp) -> None:
+        """Fill the constraints of ``qp.problem`` in place for this tick (the
+        friction rows are set with the contact frames), through the blocks of
+        :class:`StanceQp` (views made once)."""
+        blocks = qp.blocks
         mass_matrix, bias = terms.mass_matrix, terms.bias
         corner_jacobians = terms.corner_jacobians[qp.corner_rows]  # the J_k of Σ J_kᵀ f_k
         # Floating-base rows of the dynamics: M_b v̇ − Σ J_bᵀ f = −h_b.
-        problem.eq_matrix[:6, :nv] = mass_matrix[:6]
-        np.negative(corner_jacobians[:, :6].T, out=problem.eq_matrix[:6, nv:])
-        np.negative(bias[:6], out=problem.eq_vector[:6])
+        blocks.base_accelerations[:] = mass_matrix[:6]
+        np.negative(corner_jacobians[:, :6].T, out=blocks.base_forces)
+        np.negative(bias[:6], out=blocks.base_rhs)
         # Contacts held: J v̇ = −Kd ẋ − Kp e − J̇ v (3 rows for a point foot, 6 for a flat one).
-        problem.eq_matrix[6:, :nv] = terms.contact_jacobians[qp.held_ids, qp.held_axis]
-        problem.eq_vector[6:] = self._held_contact_rhs(terms, qp)
+        blocks.held_accelerations[:] = terms.contact_jacobians[qp.held_ids, qp.held_axis]
+        blocks.held_rhs[:] = self._held_contact_rhs(terms, qp)
         # Torque limits: −τ_max ≤ M_j v̇ + h_j − Σ J_jᵀ f ≤ τ_max.
-        rows = qp.torque_rows
-        problem.in_matrix[rows, :nv] = mass_matrix[6:]
-        np.negative(corner_jacobians[:, 6:].T, out=problem.in_matrix[rows, nv:])
-        np.subtract(-self.torque_limits, bias[6:], out=problem.in_lower[rows])
-        np.subtract(self.torque_limits, bias[6:], out=problem.in_upper[rows])
+        blocks.torque_accelerations[:] = mass_matrix[6:]
+        np.negative(corner_jacobians[:, 6:].T, out=blocks.torque_forces)
+        joint_bias = bias[6:]
+        np.subtract(self._lowest_torques, joint_bias, out=blocks.torque_lower)
+        np.subtract(self.torque_limits, joint_bias, out=blocks.torque_upper)
 
     def _fill_cost(self, terms: RobotTerms, qp: StanceQp) -> None:
         """``H = fixed + SᵀS`` on the acceleration block, ``g = −Sᵀs + fixed tasks'``."""
-        nv, layout, problem = self.nv, qp.layout, qp.problem
+        layout, blocks = qp.layout, qp.blocks
         rows, targets = stacked_acceleration_rows(self.acceleration_tasks, terms, layout)
-        np.add(qp.fixed_hessian[:nv, :nv], rows.T @ rows, out=problem.hessian[:nv, :nv])
-        gradient = problem.gradient
-        np.negative(rows.T @ targets, out=gradient[:nv])
-        gradient[nv:] = 0.0
+        np.add(blocks.fixed_acceleration_hessian, rows.T @ rows, out=blocks.acceleration_hessian)
+        np.negative(rows.T @ targets, out=blocks.acceleration_gradient)
+        blocks.force_gradient[:] = 0.0
+        gradient = qp.problem.gradient
         for task in self.fixed_tasks:
             if task.weight != 0.0:
                 task.add_gradient(gradient, terms, layout)
