@@ -78,6 +78,13 @@ from layered_locomotion.experiments.table1.trial import (
 _variant_overrides = merged_variant_overrides  # the name tests/test_campaign.py uses
 
 __all__ = [
-    "CampaignSettings", "TrialJob", "TrialSample", "TrialSpec", "aggregate", "derive_seed", "format_table1",
-    "make_specs", "PyramidPlacement", "pyramid_stairs", "run_table1", "run_trial", "sample_trial",
+    "BASE_CONFIG_CANDIDATES", "CROSS_MARGIN", "CampaignSettings", "ComZErrors", "DEFAULT_DURATION_S",
+    "DEFAULT_SEED", "DEFAULT_TRIALS", "DEFAULT_VARIANT_OVERRIDES", "FIRST_RISER_X", "FORWARD_SPEED_RANGE",
+    "FRONT_FEET_X", "GO_RANGE", "MANIFEST_INFO_KEYS", "MAX_LEVELS", "MIN_LEVELS", "PAPER", "PAYLOADS_KG",
+    "PyramidPlacement", "RISE_RANGE", "TERRAINS", "TIMING_FIELDS", "TOP_SIZE", "TrialJob", "TrialSample",
+    "TrialSpec", "VARIANTS", "YAW_RATE_RANGE", "aggregate", "check_settings", "com_z_errors", "commanded_path",
+    "crossed_pyramid", "crossed_share", "crossing_on_path", "default_base_config", "derive_seed",
+    "failure_record", "fall_cause_record", "format_table1", "ground_heights", "make_specs",
+    "merged_variant_overrides", "plot_table1", "pyramid_stairs", "record_key", "run_table1", "run_trial",
+    "sample_trial", "simulate", "start_time_of", "trial_config", "trial_key", "trial_overrides",
 ]
