@@ -195,3 +195,19 @@ def test_a_parameter_without_value_names_itself():
         nlp.pack_parameters({})
     with pytest.raises(PluginError, match="'floor': expected shape"):
         nlp.pack_parameters({"floor": [1.0, 2.0, 3.0]})
+
+
+def test_an_unconstrained_problem_builds_and_solves():
+    import numpy as np
+
+    from layered_locomotion.centroidal.nlp import NlpBuilder
+
+    builder = NlpBuilder()
+    x = builder.variable("x", 2)
+    target = builder.parameter("target", 2)
+    builder.add_least_squares(x - target, 1.0)
+    nlp = builder.build(solver="ipopt", options={"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"},
+                        name="free")
+    result = nlp.solve({"target": [1.0, -2.0]}, initial_x=np.zeros(2))
+    assert result.stats.success
+    np.testing.assert_allclose(result.values["x"].ravel(), [1.0, -2.0], atol=1e-8)

@@ -173,11 +173,12 @@ class NlpBuilder:
         """
         x = casadi.vertcat(*[casadi.vec(b.symbol) for b in self._variables])
         p = casadi.vertcat(*[casadi.vec(b.symbol) for b in self._parameters])
-        g = casadi.vertcat(*[c[0] for c in self._constraints])
-        lbg = np.concatenate([c[1] for c in self._constraints])
-        ubg = np.concatenate([c[2] for c in self._constraints])
-        families = np.concatenate([[c[3]] * c[0].shape[0] for c in self._constraints])
-        row_scale = np.concatenate([np.full(c[0].shape[0], c[4]) for c in self._constraints])
+        rows = self._constraints
+        g = casadi.vertcat(*[c[0] for c in rows]) if rows else casadi.SX(0, 1)
+        lbg = np.concatenate([c[1] for c in rows]) if rows else np.zeros(0)
+        ubg = np.concatenate([c[2] for c in rows]) if rows else np.zeros(0)
+        families = np.concatenate([[c[3]] * c[0].shape[0] for c in rows]) if rows else np.zeros(0, dtype=str)
+        row_scale = np.concatenate([np.full(c[0].shape[0], c[4]) for c in rows]) if rows else np.zeros(0)
         if self._residuals:
             residual = casadi.vertcat(*[r for r, _ in self._residuals])
             weights = np.concatenate([w for _, w in self._residuals])
