@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import textwrap
 
 import numpy as np
 import pytest
 
 from layered_locomotion import registry
+from layered_locomotion.testing.distributions import write_distribution
 from layered_locomotion.config.stack import config_from_dict
 
 PLUGIN_SOURCE = '''
@@ -45,21 +45,9 @@ class DampedMpc(OcpMpc):
 
 @pytest.fixture
 def plugin_path(tmp_path, monkeypatch):
-    package = tmp_path / "my_mpc_plugin"
-    package.mkdir()
-    (package / "__init__.py").write_text("")
-    (package / "config.py").write_text(PLUGIN_SOURCE)
-    (package / "controller.py").write_text(CONTROLLER_SOURCE)
-    dist_info = tmp_path / "my_mpc_plugin-0.1.dist-info"
-    dist_info.mkdir()
-    (dist_info / "METADATA").write_text("Metadata-Version: 2.1\nName: my-mpc-plugin\nVersion: 0.1\n")
-    (dist_info / "entry_points.txt").write_text(
-        textwrap.dedent(
-            """
-            [layered_locomotion.mpc]
-            damped = my_mpc_plugin.config:DampedMpcConfig
-            """
-        )
+    write_distribution(
+        tmp_path, package="my_mpc_plugin", modules={"config": PLUGIN_SOURCE, "controller": CONTROLLER_SOURCE},
+        entry_points={"layered_locomotion.mpc": {"damped": "my_mpc_plugin.config:DampedMpcConfig"}},
     )
     monkeypatch.syspath_prepend(str(tmp_path))
     registry.refresh()

@@ -10,6 +10,7 @@ from layered_locomotion.config.stack import config_from_dict
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.testing.fakes import constant_mpc
 from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
+from layered_locomotion.testing.stacks import moving_stand
 from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
 from layered_locomotion.wbc.qp_backends import installed_qpsolvers
 
@@ -22,18 +23,7 @@ DECLARED = [name for name in ("piqp", "proxqp") if name in installed_qpsolvers()
 def _stepped(robot: str = "aliengo", *, ticks: int = 3, **wbc_options):
     """A standing robot, a constant MPC; the controller stepped ``ticks`` times
     on the same state (warm starts too). Returns the controller and its commands."""
-    data = stack_dict(robot)
-    sim, planner = build_layer(data, "sim"), build_layer(data, "planner")
-    wbc = build_layer(data, "wbc", **wbc_options)
-    state = sim.reset()
-    planner.reset(initial_state=state)
-    wbc.reset(initial_state=state)
-    # Moving, so that the solution is not the trivial standing one.
-    qvel = state.qvel + np.random.default_rng(0).normal(scale=0.3, size=state.qvel.size)
-    state = state.__class__(**{**state.__dict__, "qvel": qvel})
-    plan = planner.step(state, tick=0, time=0.0)
-    corners = sum(len(c) for c in wbc.robot.corners().values())
-    share = np.array([0.0, 0.0, 9.81 * wbc.mass / corners])
+    wbc, state, plan, share = moving_stand(robot, **wbc_options)  # moving: not the trivial standing solution
     commands = []
     for k in range(ticks):
         mpc = constant_mpc(state, wbc.robot.corners(), tick=5 * k, force_per_corner=share)

@@ -12,6 +12,7 @@ from layered_locomotion.messages import SwingSample
 from layered_locomotion.testing.fakes import constant_mpc
 from layered_locomotion.testing.stacks import build_layer_from_dict as build_layer
 from layered_locomotion.testing.stacks import standing_stack_dict as stack_dict
+from layered_locomotion.testing.stacks import moving_stand
 from layered_locomotion.wbc.qp_tasks import (
     BaseOrientationTask,
     ContactForceTask,
@@ -189,17 +190,8 @@ def test_contact_force_task_weighs_normal_and_tangential_components():
 
 
 def _solve(**wbc_options):
-    data = stack_dict("aliengo")
-    sim, planner, wbc = build_layer(data, "sim"), build_layer(data, "planner"), build_layer(data, "wbc", **wbc_options)
-    state = sim.reset()
-    planner.reset(initial_state=state)
-    wbc.reset(initial_state=state)
-    # Off the nominal posture and moving, so that every task has something to do.
-    qvel = state.qvel + np.random.default_rng(0).normal(scale=0.3, size=state.qvel.size)
-    state = state.__class__(**{**state.__dict__, "qvel": qvel})
-    plan = planner.step(state, tick=0, time=0.0)
-    corners = sum(len(c) for c in wbc.robot.corners().values())
-    mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=np.array([0.0, 0.0, 9.81 * wbc.mass / corners]))
+    wbc, state, plan, share = moving_stand("aliengo", **wbc_options)  # moving: every task has something to do
+    mpc = constant_mpc(state, wbc.robot.corners(), tick=0, force_per_corner=share)
     command = wbc.step(state, plan, mpc, tick=0, time=0.0)
     assert wbc.fallback_count == 0
     return wbc, command

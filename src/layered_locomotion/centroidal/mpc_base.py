@@ -16,7 +16,6 @@ import numpy as np
 from layered_locomotion.centroidal.mpc_config import CentroidalMpcConfig
 from layered_locomotion.centroidal.nlp import CompiledNlp, NlpBuilder, NlpResult
 from layered_locomotion.centroidal.stability import adaptive_feedback, lyapunov_rate, tracking_errors
-from layered_locomotion.centroidal.prediction_model import orientation_reference
 from layered_locomotion.centroidal.ocp import GRAVITY_NORM, CentroidalOcp, OcpContact, OcpWeights, contact_schedule
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import robot_corners
@@ -147,7 +146,7 @@ class OcpMpc(CentroidalMpc):
             "disturbance": np.zeros(3),
         }
         values.update(self.ocp.model.parameter_values(
-            state, reference, mass=mass, orientation=orientation_reference(plan.com_trajectory, times)
+            state, reference, mass=mass, com_trajectory=plan.com_trajectory
         ))
         active = {
             c.name: np.array([contact_plan.is_active(c.name, t) for t in times], dtype=float)

@@ -98,10 +98,12 @@ class PredictionModel(ABC):
 
     @abstractmethod
     def parameter_values(
-        self, state: Any, reference: Any, *, mass: float, orientation: OrientationReference
+        self, state: Any, reference: Any, *, mass: float, com_trajectory: Any
     ) -> dict[str, np.ndarray]:
         """Values of the initial-state and reference parameters for one solve
-        (``reference``: the sampled ``CentroidalReference``)."""
+        (``reference``: the ``CentroidalReference`` sampled at the knot times;
+        ``com_trajectory``: the plan's ``ComTrajectory``, for what else a model
+        tracks)."""
 
     def guess(self, parameters: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Initial guess of the blocks when no previous solution exists: their references."""
@@ -126,7 +128,7 @@ class CentroidalMomentumModel(PredictionModel):
     def internal_state(self, trajectory, knot):
         return InternalState(trajectory[0][:, knot], "angular_momentum", "angular_momentum_bound")
 
-    def parameter_values(self, state, reference, *, mass, orientation):
+    def parameter_values(self, state, reference, *, mass, com_trajectory):
         return {
             "angmom0": state.centroidal.angular_momentum / mass,
             "angmom_ref": reference.angular_momentum.T / mass,
@@ -191,7 +193,7 @@ class SingleRigidBodyModel(PredictionModel):
         return InternalState(casadi.vertcat(euler[0], euler[1], euler_rates(euler, omega)), "base_motion",
                              "base_motion_bound")
 
-    def parameter_values(self, state, reference, *, mass, orientation):
+    def parameter_values(self, state, reference, *, mass, com_trajectory):
         from layered_locomotion.centroidal.rigid_body import nearest_angle, quaternion_to_rotation, rotation_to_euler
 
         if state.qpos is None or state.qvel is None:
@@ -200,6 +202,7 @@ class SingleRigidBodyModel(PredictionModel):
                 "this simulator measures none (qpos/qvel are None)",
                 problem="single_rigid_body", status="no_base_state",
             )
+        orientation = orientation_reference(com_trajectory, reference.times)
         euler0 = rotation_to_euler(quaternion_to_rotation(state.qpos[3:7]))
         knots = len(orientation.pitch)
         if orientation.heading is None:

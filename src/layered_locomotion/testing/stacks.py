@@ -1,9 +1,10 @@
-"""Small stacks for tests: a full-robot standing stack as a dict, and building
-one of its layers alone."""
+"""Small stacks for tests: a full-robot standing stack as a dict, building
+one of its layers alone, and a moving standing robot for the whole-body QP."""
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import replace
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -29,3 +30,37 @@ def build_layer_from_dict(data: dict, layer: str, *, seed: int = 0, **options: A
     data = dict(data)
     data[layer] = {**data[layer], **options}
     return _build_layer(config_from_dict(data), layer, rng=np.random.default_rng(seed))
+
+
+class MovingStand(NamedTuple):
+    """A reset whole-body controller with a standing robot that moves.
+
+    Attributes:
+        wbc: the controller, reset on ``state``.
+        state: the robot standing at its nominal pose with random joint and
+            base velocities (std 0.3, seeded), so that no QP is trivial.
+        plan: the stand planner's plan for ``state`` at t = 0.
+        force_per_corner: each corner's share of the weight [N], (3,), for a
+            constant MPC (``testing.fakes.constant_mpc``).
+    """
+
+    wbc: Any
+    state: Any
+    plan: Any
+    force_per_corner: np.ndarray
+
+
+def moving_stand(robot: str = "aliengo", **wbc_options: Any) -> MovingStand:
+    """Build the standing stack's simulator, planner and controller (with
+    ``wbc_options``) for ``robot`` and return a :class:`MovingStand`."""
+    data = standing_stack_dict(robot)
+    sim, planner = build_layer_from_dict(data, "sim"), build_layer_from_dict(data, "planner")
+    wbc = build_layer_from_dict(data, "wbc", **wbc_options)
+    state = sim.reset()
+    planner.reset(initial_state=state)
+    wbc.reset(initial_state=state)
+    qvel = state.qvel + np.random.default_rng(0).normal(scale=0.3, size=state.qvel.size)
+    state = replace(state, qvel=qvel)
+    plan = planner.step(state, tick=0, time=0.0)
+    corners = sum(len(c) for c in wbc.robot.corners().values())
+    return MovingStand(wbc, state, plan, np.array([0.0, 0.0, 9.81 * wbc.mass / corners]))
