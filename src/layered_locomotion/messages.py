@@ -167,6 +167,37 @@ class ContactPlan:
             return phases[index]
         return phases[min(index + 1, len(phases) - 1)]
 
+    def phase_indices(self, name: str, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sample contact ``name`` at many times [s] at once.
+
+        Returns the index in ``phases[name]`` of the phase
+        :meth:`current_or_next_phase` gives at each time, and whether that
+        phase is active then (:meth:`is_active`)."""
+        starts, ends, _, _ = self._arrays(name)
+        times = np.asarray(times, float)
+        before = np.searchsorted(starts, times, side="right") - 1
+        clipped = np.maximum(before, 0)
+        active = (before >= 0) & (times < ends[clipped])
+        chosen = np.where(active, before, np.minimum(before + 1, len(starts) - 1))
+        return chosen, active
+
+    def placement_arrays(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (P, 3) [m] and rotations (P, 3, 3) of contact ``name``'s
+        phases, stacked."""
+        return self._arrays(name)[2:]
+
+    def _arrays(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # Start and end times, positions and rotations of a contact's phases as
+        # arrays, built on first use and kept (the plan is frozen).
+        cache = self.__dict__.setdefault("_array_cache", {})
+        if name not in cache:
+            phases = self.phases[name]
+            cache[name] = tuple(_frozen_array(values) for values in (
+                [p.start_time for p in phases], [p.end_time for p in phases],
+                [p.position for p in phases], [p.rotation for p in phases],
+            ))
+        return cache[name]
+
     def end_time(self) -> float:
         """Time of the last contact change [s] (start of the final phases)."""
         return max(p[-1].start_time for p in self.phases.values())

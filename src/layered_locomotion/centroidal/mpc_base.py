@@ -148,10 +148,7 @@ class OcpMpc(CentroidalMpc):
         values.update(self.ocp.model.parameter_values(
             state, reference, mass=mass, com_trajectory=plan.com_trajectory
         ))
-        active = {
-            c.name: np.array([contact_plan.is_active(c.name, t) for t in times], dtype=float)
-            for c in self.contacts
-        }
+        active = {c.name: contact_plan.phase_indices(c.name, times)[1].astype(float) for c in self.contacts}
         n_active = sum(active.values())[: self.horizon]
         for contact in self.contacts:
             name = contact.name

@@ -228,7 +228,7 @@ class CentroidalOcp(ABC):
         return {
             f"position0/{name}": schedule.position0,
             f"nominal/{name}": schedule.nominal.T,
-            f"rotation/{name}": np.array([r.ravel(order="F") for r in schedule.rotation]).T,
+            f"rotation/{name}": column_major_rotations(schedule.rotation),
             f"active/{name}": schedule.active[None, :],
             f"weight_share/{name}": schedule.weight_share[None, :],
         }
@@ -309,6 +309,12 @@ class CentroidalOcp(ABC):
                         b.add_least_squares(local[:2], weights.force_tangential)
 
 
+def column_major_rotations(rotations: np.ndarray) -> np.ndarray:
+    """(K, 3, 3) rotations -> (9, K), each column a rotation flattened column
+    by column (CasADi's ``reshape`` order)."""
+    return rotations.transpose(0, 2, 1).reshape(len(rotations), 9).T
+
+
 def contact_schedule(
     contact_plan: Any,
     name: str,
@@ -321,20 +327,23 @@ def contact_schedule(
 ) -> ContactSchedule:
     """Sample a contact plan at the knot times [s] (see :class:`ContactSchedule`;
     ``active`` is the plan's contact status at those times)."""
-    phases = [contact_plan.current_or_next_phase(name, t) for t in times]
+    indices, _ = contact_plan.phase_indices(name, times)
+    phases = contact_plan.phases[name]
     current = contact_plan.active_phase(name, time)
+    current_index = -1 if current is None else next(i for i, phase in enumerate(phases) if phase is current)
+    # Future placements numbered 1, 2, ... in the order the knots reach them
+    # (the phase index never decreases along increasing times).
+    landed = (np.asarray(active) > 0.5) & (indices != current_index)
     placement = np.zeros(len(times), dtype=int)
-    seen: list[Any] = []
-    for k, (phase, on_ground) in enumerate(zip(phases, active)):
-        if on_ground > 0.5 and phase is not current:
-            if not any(phase is other for other in seen):
-                seen.append(phase)
-            placement[k] = next(i for i, other in enumerate(seen) if other is phase) + 1
+    reached = indices[landed]
+    if reached.size:
+        placement[landed] = np.cumsum(np.concatenate(([True], reached[1:] != reached[:-1])))
+    positions, rotations = contact_plan.placement_arrays(name)
     return ContactSchedule(
         position0=np.asarray(position0, float),
         active=active,
-        nominal=np.array([p.position for p in phases]),
-        rotation=np.array([p.rotation for p in phases]),
+        nominal=positions[indices],
+        rotation=rotations[indices],
         placement=placement,
         weight_share=np.asarray(weight_share, float),
     )

@@ -23,7 +23,7 @@ from __future__ import annotations
 import casadi
 import numpy as np
 
-from layered_locomotion.centroidal.ocp import CentroidalOcp, ContactSchedule
+from layered_locomotion.centroidal.ocp import CentroidalOcp, ContactSchedule, column_major_rotations
 from layered_locomotion.exceptions import SolverError
 
 
@@ -114,24 +114,23 @@ class CondensedOcp(CentroidalOcp):
                 f"the problem holds {slots} (raise mpc.max_placements)",
                 problem="condensed_ocp", status="too_many_placements",
             )
+        on_ground = schedule.active > 0.5
         # While swinging, a contact's location (which enters nothing) is shown
         # as its next placement's.
         shown = placement.copy()
         following = 0
         for k in range(n, -1, -1):
-            if schedule.active[k] > 0.5:
+            if on_ground[k]:
                 following = placement[k]
             else:
                 shown[k] = following
-        slot_of = np.zeros((slots, n + 1))
-        for s in range(slots):
-            slot_of[s] = shown == s + 1
-        knots = np.array([np.sum((placement == s + 1) & (schedule.active > 0.5)) for s in range(slots)], float)
-        first = [int(np.argmax(placement == s + 1)) if knots[s] > 0 else n for s in range(slots)]
+        slot_numbers = np.arange(1, slots + 1)[:, None]
+        slot_of = (shown[None, :] == slot_numbers).astype(float)
+        knots = np.bincount(placement[on_ground], minlength=slots + 1)[1: slots + 1]
+        first = np.where(knots > 0, np.argmax(placement[None, :] == slot_numbers, axis=1), n)
         # Which location the knot formulation holds at each knot: the measured
         # one from knot 0, a placement's on its knots on the ground; each also
         # one knot past its last knot on the ground (p[k+1] = p[k] when Γ_k = 1).
-        on_ground = schedule.active > 0.5
         held = np.full(n + 1, -1)  # -1: free (swinging), 0: measured, s + 1: placement s
         held[0] = 0
         for k in range(1, n + 1):
@@ -140,11 +139,11 @@ class CondensedOcp(CentroidalOcp):
             elif on_ground[k]:
                 held[k] = placement[k]
         fixed = (held == 0).astype(float)
-        hold = np.array([held == s + 1 for s in range(slots)], dtype=float)
+        hold = (held[None, :] == slot_numbers).astype(float)
         values.update({
             f"slot_of/{name}": slot_of,
             f"slot_nominal/{name}": schedule.nominal[first].T,
-            f"slot_rotation/{name}": np.array([schedule.rotation[k].ravel(order="F") for k in first]).T,
+            f"slot_rotation/{name}": column_major_rotations(schedule.rotation[first]),
             f"slot_hold/{name}": hold,
             f"slot_used/{name}": (knots > 0).astype(float)[None, :],
             f"fixed/{name}": fixed[None, :],
