@@ -9,7 +9,7 @@ name: aliengo_trot   # the demo this base was forked from; kept so campaign.json
 robot: {kind: model, name: aliengo}
 schedule:
   base_rate_hz: 1000
-  rates: {planner: 50, mpc: 50, wbc: 200, sim: 1000}
+  rates: {planner: 50, mpc: 100, wbc: 200, sim: 1000}
   duration_s: 16
 planner:
   kind: gait
@@ -24,8 +24,12 @@ planner:
   path_gain: 1.0     # the CoM reference returns sideways to the commanded path at 1/s
 mpc:
   kind: stable
-  # Real-time iteration (one SQP step per call, PIQP QPs): 5-9 ms per solve here.
-  solver: sqp_rti
+  # The demo's real-time path (docs/solvers.md): the condensed problem, at most
+  # three SQP iterations per call from the previous solution, dense active-set
+  # QPs with the constraints' curvature.
+  formulation: condensed
+  solver: sqp
+  sqp: {qp_solver: active_set, hessian: exact, max_iterations: 3, tolerance: 1.0e-3}
   horizon_knots: 10
   knot_dt: 0.05
   friction: 0.5

@@ -13,11 +13,13 @@ from layered_locomotion.config.layer import BuildContext
 class StableMpcConfig(CentroidalMpcConfig):
     """The paper's reformulation of the centroidal MPC.
 
-    The defaults are the humanoid experiments' (Fig. 1). For the quadruped
-    (Aliengo, Table I) use ``k1 = (1, 1, 10)``, ``k2 = (1, 4, 10)``,
-    ``adaptation_gain = 10``, ``predict_with_estimate = True``; with the
-    defaults the payload estimate hardly moves within a trial
-    (docs/mpc.md, "Quadruped").
+    The defaults are the humanoid experiments' (Fig. 1). The quadruped
+    configs (Aliengo, Table I) use the authors' quadruped gains
+    ``k1 = (1, 1, 10)``, ``k2 = (1, 4, 10)``, ``adaptation_gain = 10`` and
+    hard constraints (``soft_constraints = False``); with the humanoid gains
+    the payload estimate hardly moves within a trial (docs/mpc.md,
+    "Quadruped"). ``predict_with_estimate`` and ``feedback_weight`` are not
+    in the paper's formulation: they are ablations, off by default.
 
     Attributes:
         k1, k2: (shared with every centroidal MPC, see ``CentroidalMpcConfig``)
