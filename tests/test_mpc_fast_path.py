@@ -292,3 +292,31 @@ def test_reset_forgets_the_warm_start_state(problem):
         assert a.stats.iterations == b.stats.iterations
         for name in a.corner_forces:
             np.testing.assert_array_equal(a.corner_forces[name], b.corner_forces[name])
+
+
+def test_a_kkt_point_on_a_flat_cost_direction_is_converged():
+    """The cost sees only x1 + x2 (as the MPC's cost sees only the sum of two
+    feet's forces, not the internal force between them) and a 1e-8 slope
+    along x1 − x2 that a bound far away stops. The step ``slope / ρ`` stays
+    at 1e-2 per iteration, so the step test never holds; the KKT test stops
+    at the first linearisation that is a KKT point and keeps x1 + x2 optimal."""
+    from layered_locomotion.centroidal.nlp import NlpBuilder
+    from layered_locomotion.centroidal.sqp import SqpSettings
+
+    def build(stationarity_tolerance):
+        builder = NlpBuilder()
+        x = builder.variable("x", 2)
+        builder.add_least_squares(x[0] + x[1] - 1.0, 1.0)
+        builder.add_cost(1e-8 * (x[0] - x[1]))
+        builder.constrain(x[0] - x[1], -100.0, 100.0)
+        builder.constrain(x[0] ** 2 + x[1] ** 2, upper=1e4)  # a nonlinear row: the dense path's curvature
+        settings = SqpSettings(max_iterations=30, tolerance=1e-3, hessian="exact", regularization=1e-6,
+                               qp_solver="active_set", stationarity_tolerance=stationarity_tolerance)
+        return builder.build(solver="sqp", options={}, name="flat", sqp=settings)
+
+    strict = build(1e-12).solve({}, initial_x=np.zeros(2))
+    assert strict.stats.status == "iteration_budget"  # 1e-8 stationarity is never below 1e-12
+    result = build(1e-6).solve({}, initial_x=np.zeros(2))
+    assert result.stats.status == "converged" and result.stats.success
+    assert result.stats.iterations < 30
+    assert abs(result.x[0] + result.x[1] - 1.0) < 1e-6

@@ -87,6 +87,14 @@ class SqpOptionsConfig(StrictModel):
             The call reports ``converged`` only if that step and the last SQP
             step are within ``tolerance`` and every row holds, else
             ``iteration_budget``.
+        stationarity_tolerance: dense path: the SQP also stops, ``converged``,
+            at a point where the KKT conditions hold with the last QP's
+            multipliers λ: the stationarity ``‖∇f + Jᵀλ‖∞`` and the
+            complementarity ``max |λ_i (g_i − bound_i)|`` below it (cost
+            units) and every row within ``mpc.feasibility_tolerance``. The
+            step test never stops where the cost is flat along a direction (the
+            internal forces between feet on the ground): each iteration moves
+            along it by ``gradient / regularization``.
     """
 
     max_iterations: PositiveInt = 20
@@ -100,6 +108,7 @@ class SqpOptionsConfig(StrictModel):
     line_search: bool = True
     line_search_backtracks: NonNegativeInt = 6
     restore_feasibility: bool = True
+    stationarity_tolerance: PositiveFloat = 1e-6
 
 
 class CentroidalMpcConfig(LayerConfig):

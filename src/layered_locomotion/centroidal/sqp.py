@@ -27,7 +27,9 @@ ways to form the QP:
 Steps are globalised by backtracking on an ℓ1 merit function, with a
 second-order correction tried when the full step fails. Stopping: status
 ``converged`` when the step ``‖dx‖∞`` is below ``tolerance`` and the largest
-violation below the feasibility tolerance; ``iteration_budget`` when
+violation below the feasibility tolerance, or (dense path) when a
+linearisation finds the KKT conditions met with the last QP's multipliers
+(``stationarity_tolerance``); ``iteration_budget`` when
 ``max_iterations`` is reached (always, in real-time-iteration mode, unless
 that one step already converged). A QP failure or a non-finite value raises
 :class:`~layered_locomotion.exceptions.SolverError`.
@@ -69,6 +71,7 @@ class SqpSettings:
     line_search: bool = True
     line_search_backtracks: int = 6
     restore_feasibility: bool = True
+    stationarity_tolerance: float = 1e-6
 
 
 @dataclass
@@ -121,6 +124,7 @@ class SqpSolver:
         if settings.hessian not in ("gauss_newton", "exact"):
             raise ConfigError(f"unknown Hessian {settings.hessian!r} (gauss_newton, exact)", path="mpc.sqp.hessian")
         self._dense: DenseLinearization | None = None
+        self._data = None  # the dense path's last linearisation
         self._factor: np.ndarray | None = None
         self._convexify = Convexifier()
         backend = qp_backend(settings.qp_solver)
@@ -215,6 +219,11 @@ class SqpSolver:
             h, grad_value, g_value, a, cost_value, g_nlp = self._linearize(x, p, lam)
             if not (np.all(np.isfinite(g_value)) and np.all(np.isfinite(grad_value))):
                 raise SolverError("non-finite constraint or gradient values", problem=self.name, status="non_finite_evaluation")
+            if self._dense is not None:
+                kkt_violation = self._kkt_point(lam)
+                if kkt_violation is not None:
+                    status, accepted = "converged", (cost_value, kkt_violation)
+                    break
             solution = self._qp.solve(
                 h=h, g=grad_value, a=a, lba=self._qp_lower - g_value, uba=self._qp_upper - g_value,
                 lam_a0=self._lam_qp, factor=self._factor,
@@ -279,10 +288,26 @@ class SqpSolver:
         and Jacobian (QP layout), the cost and the NLP's constraint values."""
         if self._dense is not None:
             data = self._dense.evaluate(x, p, lam)
+            self._data = data
             h, gradient, self._factor = self._convexify(data, lam=lam, lower=self.lbg, upper=self.ubg)
             return h, gradient, data.g, data.a, data.cost, data.g
         h, grad, g_value, a, cost_value, g_nlp = self._qp_data(x, p, lam)
         return h, np.asarray(grad).ravel(), np.asarray(g_value).ravel(), a, float(cost_value), np.asarray(g_nlp).ravel()
+
+    def _kkt_point(self, lam: np.ndarray) -> float | None:
+        """The largest violation if the last dense linearisation is a KKT
+        point with multipliers ``lam`` (to ``stationarity_tolerance``), else
+        None."""
+        data, tolerance = self._data, self.settings.stationarity_tolerance
+        _, violation = self._excess(data.g)
+        if violation > self.feasibility_tolerance:
+            return None
+        if float(np.max(np.abs(data.gradient + data.a.T @ lam), initial=0.0)) > tolerance:
+            return None
+        bound = np.where(lam > 0, self.ubg, self.lbg)
+        active = lam != 0
+        complementarity = float(np.max(np.abs(lam[active] * (data.g[active] - bound[active])), initial=0.0))
+        return violation if complementarity <= tolerance else None
 
     def _restore(self, x: np.ndarray, p: np.ndarray, *, h, a):
         """``x + d`` with ``d`` the smallest step in the norm of ``h`` that
