@@ -16,6 +16,12 @@ schedule:
   base_rate_hz: 1000
   rates: {planner: 50, mpc: 100, wbc: 200, sim: 1000}
   duration_s: 16
+  # The MPC solves in a worker process on the other core while the loop goes on,
+  # and its solution is applied one MPC period (10 ticks) after the state it was
+  # computed from, as on a robot. The run is the serial run with the same delay,
+  # bit for bit (docs/performance.md, "The MPC in a worker").
+  delay_ticks: {mpc: 10}
+  parallel: [mpc]
 planner:
   kind: gait
   frequency: 2.0
