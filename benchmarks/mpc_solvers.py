@@ -76,7 +76,9 @@ def record(config_path: str, overrides: list[str]) -> list[tuple]:
 
     mpc_base.OcpMpc.solve = recording
     try:
-        build_stack(load_config(config_path, overrides=overrides)).run()
+        # In this process: a config's MPC worker (schedule.parallel) would solve out of reach of
+        # the recording. The run is the same (the parallel run is the serial one with its delay).
+        build_stack(load_config(config_path, overrides=[*overrides, "schedule.parallel=[]"])).run()
     finally:
         mpc_base.OcpMpc.solve = original
     return calls
