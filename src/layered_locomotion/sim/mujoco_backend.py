@@ -17,7 +17,11 @@ that step used); which feet touch is read from the new state's contacts
 (after ``mj_step1``). After ``mj_step1`` the contact list is the new state's
 but ``efc_force`` is not: reading it there indexes the previous solve's
 forces by the new contacts' rows, which on a touchdown or lift-off gives
-arbitrary values (docs/mujoco.md, "Measured contact forces").
+arbitrary values (docs/mujoco.md, "Measured contact forces"). The list a
+solve uses is the one the previous ``mj_step1`` (or the reset's
+``mj_forward``) made, so the one pass over it that finds the touching feet
+also lists, for the next step's forces, the rows between a foot and the
+ground.
 
 A geom touches the ground only when it penetrates it (contact distance ≤ 0):
 MuJoCo lists contacts up to the geoms' ``margin`` away. A robot geom other
@@ -35,7 +39,9 @@ back to its initial pose.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import replace
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -83,6 +89,41 @@ class _Push:
 
     def active(self, time: float) -> bool:
         return self.config.is_active(time)
+
+
+class _FootRows(NamedTuple):
+    """The rows of one contact list between a foot geom and the ground.
+
+    Attributes:
+        rows: contact rows, in list order.
+        feet: each row's contact (foot) index.
+        signs: (n, 1): +1 where the ground is ``geom1`` (the contact frame's
+            force is the ground's on the foot), -1 where it is ``geom2``.
+        efc_rows: (n, width): each row's ``efc_force`` entries (the pyramid's
+            4 edges, or the elliptic cone's 3 components), when every row is a
+            condim-3 contact in the constraint; else ``None``: the forces are
+            read row by row with ``mj_contactForce``.
+        one_per_foot: no foot has two rows.
+    """
+
+    rows: np.ndarray
+    feet: np.ndarray
+    signs: np.ndarray
+    efc_rows: np.ndarray | None
+    one_per_foot: bool
+
+
+_NO_ROWS = _FootRows(np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros((0, 1)), None, True)
+
+
+class _GroundContacts(NamedTuple):
+    """One pass over a contact list: the feet that penetrate the ground, the
+    first other robot geom that does as (robot geom, ground geom), and the
+    foot rows."""
+
+    touching: list[bool]
+    other: tuple[int, int] | None
+    foot_rows: _FootRows
 
 
 class MujocoSimulator(SimulationBackend):
@@ -162,12 +203,30 @@ class MujocoSimulator(SimulationBackend):
         self.kp = robot.joint_kp * config.pd_gain_scale
         self.kd = robot.joint_kd * config.pd_gain_scale
         self.pin_data = robot.pin_model.createData()
-        self._applied = np.zeros(m.nv)
         self._mass = robot.mass  # a sum over the bodies: once
         self._wrench = np.zeros(6)  # mj_contactForce's output, reused
         self._last_forces = np.zeros((len(self.foot_geoms), 3))  # of the last step [N]
         self._zero3 = np.zeros(3)
         self._contact_offsets = np.asarray(robot.contact_offsets, dtype=float)[:, :, None]  # (n, 3, 1)
+        self._offsets_zero = not np.any(self._contact_offsets)  # the contact points are the bodies' origins
+        self._not_measured = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))  # of a non-finite state
+        # condim-3 rows' entries in efc_force: the pyramid's four edges, or the elliptic cone's force.
+        self._elliptic = m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+        self._efc_columns = np.arange(3 if self._elliptic else 4)
+        self._foot_rows = _NO_ROWS  # of the contact list the next solve uses
+
+        # Views of MjData's and MjModel's fixed-size arrays, taken once: each
+        # attribute access builds a new view, and these are read every step.
+        d = self.data
+        self._ctrl, self._qfrc_applied = d.ctrl, d.qfrc_applied
+        self._qpos, self._qvel, self._joint_qpos = d.qpos, d.qvel, d.qpos[7:]
+        self._xpos, self._xmat = d.xpos, d.xmat
+        self._warning_numbers = d.warning.number
+        self._joint_damping = m.dof_damping[6:]
+        self._damped: bool | None = None  # the joint damping holds Kd (None: not set yet)
+        self._pd_term = np.zeros(m.nu)  # a PD term, computed in place
+        # x·0 is 0 for a finite x and NaN for an infinite or NaN one (see _measure).
+        self._zero_qpos, self._zero_qvel = np.zeros(m.nq), np.zeros(m.nv)
         self._recorder = None
         self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
         self._warnings = dict.fromkeys(_WARNINGS, 0)  # MuJoCo's warnings so far this run
@@ -196,11 +255,12 @@ class MujocoSimulator(SimulationBackend):
         return state
 
     def step(self, command: WbcCommand, *, tick: int, time: float) -> RobotState:
-        m, d = self.model, self.data  # (joint_torques also sets the PD's joint damping)
-        d.ctrl[:] = self.joint_torques(command)
-        d.qfrc_applied[:] = self._external_forces(time)
+        m, d = self.model, self.data
+        self.joint_torques(command, out=self._ctrl)  # (also sets the PD's joint damping)
+        self._apply_external_forces(time)
         mujoco.mj_step2(m, d)
-        forces = self._ground_forces()  # the forces of this step's solve, before mj_step1 replaces its contacts
+        # The forces of this step's solve, on the contacts it used, before mj_step1 replaces them.
+        forces = self._ground_forces(self._foot_rows)
         mujoco.mj_step1(m, d)
         if self._recorder is not None:
             self._recorder.maybe_capture(d, time=time + m.opt.timestep)
@@ -210,7 +270,7 @@ class MujocoSimulator(SimulationBackend):
     def _collect_warnings(self) -> None:
         # Moved into our counters and zeroed, so that each occurrence is seen
         # (MuJoCo passes the text to the handler only when its counter is 0).
-        numbers = self.data.warning.number  # a view of MjData's counters
+        numbers = self._warning_numbers  # a view of MjData's counters
         if numbers.any():
             for index in np.flatnonzero(numbers).tolist():
                 self._warnings[_WARNINGS[index]] += int(numbers[index])
@@ -226,9 +286,10 @@ class MujocoSimulator(SimulationBackend):
 
     # ------------------------------------------------------------------ actuation
 
-    def joint_torques(self, command: WbcCommand) -> np.ndarray:
+    def joint_torques(self, command: WbcCommand, *, out: np.ndarray | None = None) -> np.ndarray:
         """Motor torques [N m] for ``command`` at the current state (before clipping
-        to the actuator ranges, which MuJoCo applies), and the joint damping.
+        to the actuator ranges, which MuJoCo applies), and the joint damping;
+        ``out``: the array to write them to (size ``nu``; default: a new one).
 
         The PD's damping ``−Kd q̇`` is not in the returned torque: it is MuJoCo's
         joint damping (``dof_damping`` = Kd while the command has velocity
@@ -236,24 +297,31 @@ class MujocoSimulator(SimulationBackend):
         explicit ``Kd`` at 1 kHz is unstable on light joints (Kd dt / I > 2 for a
         wrist), where a motor board running at tens of kHz is not.
         """
-        d = self.data
-        torque = np.zeros(self.model.nu)
+        torque = np.zeros(self.model.nu) if out is None else out
+        torque.fill(0.0)
         if command.joint_torques is not None:
             torque += command.joint_torques
-        damping = 0.0
+        damped = False
         if self.config.joint_pd:
+            term = self._pd_term
             if command.joint_positions is not None:
-                torque += self.kp * (command.joint_positions - d.qpos[7:])
+                np.subtract(command.joint_positions, self._joint_qpos, out=term)
+                term *= self.kp
+                torque += term
             if command.joint_velocities is not None:
-                torque += self.kd * command.joint_velocities
-                damping = self.kd
-        self.model.dof_damping[6:] = damping
+                np.multiply(self.kd, command.joint_velocities, out=term)
+                torque += term
+                damped = True
+        if damped is not self._damped:  # written only when it changes
+            self._joint_damping[:] = self.kd if damped else 0.0
+            self._damped = damped
         return torque
 
-    def _external_forces(self, time: float) -> np.ndarray:
+    def _apply_external_forces(self, time: float) -> None:
+        """The scenario's pushes and CoM force at ``time`` [s] into ``qfrc_applied``."""
         m, d = self.model, self.data
-        applied = self._applied
-        applied[:] = 0.0
+        applied = self._qfrc_applied
+        applied.fill(0.0)
         zero = self._zero3
         for push in self.pushes:
             if push.active(time):
@@ -261,7 +329,6 @@ class MujocoSimulator(SimulationBackend):
         if self._com_force_on and time >= self.com_force_start - 1e-9:
             point = d.subtree_com[self.root_body]
             mujoco.mj_applyFT(m, d, self.com_force, zero, point, self.root_body, applied)
-        return applied
 
     # ------------------------------------------------------------------ measurement
 
@@ -271,102 +338,126 @@ class MujocoSimulator(SimulationBackend):
         world frame."""
         return dict(zip(self.robot.contact_names, self._last_forces))
 
-    def _ground_forces(self) -> np.ndarray:
-        """The force the ground exerts on each foot (n_feet, 3) [N], world frame,
-        summed over the foot's contacts, from the last constraint solve.
-
-        Valid only while ``d.contact`` is the list that solve used (after
-        ``mj_forward`` or ``mj_step2``, not after ``mj_step1``)."""
-        m, d = self.model, self.data
-        forces = np.zeros((len(self.foot_geoms), 3))
+    def _ground_contacts(self) -> _GroundContacts:
+        """One pass over the current contact list (see :class:`_GroundContacts`)."""
+        d = self.data
+        touching = [False] * len(self.foot_geoms)
         if d.ncon == 0:
-            return forces
+            return _GroundContacts(touching, None, _NO_ROWS)
+        # A handful of contacts: plain Python on lists beats NumPy's per-call
+        # overhead here (this runs every sim step).
         contact = d.contact  # each attribute access builds a wrapper: once
         ground, geom_foot = self.ground_geom_list, self.geom_foot_list
-        frames, wrench = None, self._wrench
-        for row, (geom1, geom2) in enumerate(contact.geom.tolist()):
+        other = None
+        rows, feet, signs, addresses = [], [], [], []
+        condim_3 = True
+        pairs = zip(contact.geom.tolist(), contact.dist.tolist(), contact.dim.tolist(), contact.efc_address.tolist())
+        for row, ((geom1, geom2), dist, dim, address) in enumerate(pairs):
             ground_first = ground[geom1]
             if ground_first == ground[geom2]:
                 continue  # not exactly one side is the ground
             foot = geom_foot[geom2 if ground_first else geom1]
-            if foot < 0:
-                continue
-            if frames is None:
-                frames = contact.frame
-            # Every listed contact row, the ones within the margin too: they may carry force.
-            mujoco.mj_contactForce(m, d, row, wrench)
-            # Frame rows are the axes (normal first, from geom1 to geom2); the force
-            # in that frame is the one geom1 exerts on geom2.
-            sign = 1.0 if ground_first else -1.0
-            forces[foot] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
+            if foot >= 0:
+                # Every listed row carries the force it may have, the ones within the margin too.
+                rows.append(row)
+                feet.append(foot)
+                signs.append(1.0 if ground_first else -1.0)
+                addresses.append(address)
+                condim_3 = condim_3 and dim == 3 and address >= 0
+                if dist <= 0.0:  # listed up to the geoms' margin away; touching means penetrating
+                    touching[foot] = True
+            elif foot == -1 and dist <= 0.0 and other is None:
+                other = (geom2, geom1) if ground_first else (geom1, geom2)
+        if not rows:
+            return _GroundContacts(touching, other, _NO_ROWS)
+        efc_rows = np.array(addresses)[:, None] + self._efc_columns if condim_3 else None
+        foot_rows = _FootRows(np.array(rows), np.array(feet), np.array(signs)[:, None], efc_rows, len(set(feet)) == len(feet))
+        return _GroundContacts(touching, other, foot_rows)
+
+    def _ground_forces(self, foot_rows: _FootRows) -> np.ndarray:
+        """The force the ground exerts on each foot (n_feet, 3) [N], world frame,
+        summed over the foot's rows, from the last constraint solve.
+
+        Valid only while ``d.contact`` is the list ``foot_rows`` was read from
+        and that solve used (after ``mj_forward`` or ``mj_step2``, not after
+        ``mj_step1``)."""
+        forces = np.zeros((len(self.foot_geoms), 3))
+        if not len(foot_rows.rows):
+            return forces
+        d = self.data
+        contact = d.contact
+        if foot_rows.efc_rows is None:
+            wrenches = self._wrenches_by_row(foot_rows.rows)
+        else:
+            # mj_contactForce's decoding, on all rows at once and in its order of operations.
+            edges = d.efc_force[foot_rows.efc_rows]
+            if self._elliptic:
+                wrenches = edges
+            else:
+                wrenches = np.empty((len(edges), 3))
+                wrenches[:, 0] = edges[:, 0] + edges[:, 1] + edges[:, 2] + edges[:, 3]
+                wrenches[:, 1:] = (edges[:, 0::2] - edges[:, 1::2]) * contact.friction[foot_rows.rows, :2]
+        # Frame rows are the axes (normal first, from geom1 to geom2); the force
+        # in that frame is the one geom1 exerts on geom2.
+        frames = contact.frame[foot_rows.rows].reshape(-1, 3, 3).transpose(0, 2, 1)
+        world = (frames @ wrenches[:, :, None])[..., 0] * foot_rows.signs
+        if foot_rows.one_per_foot:
+            forces[foot_rows.feet] = world
+        else:
+            np.add.at(forces, foot_rows.feet, world)  # in row order
         return forces
 
-    def _ground_touches(self) -> tuple[np.ndarray, tuple[int, int] | None]:
-        """One pass over the current contacts with the ground: which feet
-        penetrate it, and the first other robot geom that does (a fall), as
-        (robot geom, ground geom)."""
-        d = self.data
-        touching = [False] * len(self.foot_geoms)
-        other = None
-        if d.ncon == 0:
-            return np.array(touching), other
-        # A handful of contacts: plain Python on lists beats NumPy's per-call
-        # overhead here (this runs every sim step).
-        contact = d.contact
-        ground, geom_foot = self.ground_geom_list, self.geom_foot_list
-        for (geom1, geom2), dist in zip(contact.geom.tolist(), contact.dist.tolist()):
-            ground_first = ground[geom1]
-            if ground_first == ground[geom2]:
-                continue
-            foot = geom_foot[geom2 if ground_first else geom1]
-            # Listed up to the geoms' margin away; touching means penetrating.
-            if dist > 0.0 or foot == -2:
-                continue
-            if foot == -1:
-                if other is None:
-                    other = (geom2, geom1) if ground_first else (geom1, geom2)
-            else:
-                touching[foot] = True
-        return np.array(touching), other
+    def _wrenches_by_row(self, rows: np.ndarray) -> np.ndarray:
+        """(n, 3): ``mj_contactForce``'s force of each row, in its contact frame."""
+        m, d, wrench = self.model, self.data, self._wrench
+        wrenches = np.empty((len(rows), 3))
+        for index, row in enumerate(rows.tolist()):
+            mujoco.mj_contactForce(m, d, row, wrench)
+            wrenches[index] = wrench[:3]
+        return wrenches
 
     def _measure(self, tick: int, *, forces: np.ndarray | None = None) -> RobotState:
         """The state at ``tick``, with ``forces`` (n_feet, 3) [N] as the measured
         ground forces; None: from the current solve (valid after ``mj_forward``)."""
-        d, robot = self.data, self.robot
+        robot = self.robot
+        contacts = self._ground_contacts()
+        self._foot_rows = contacts.foot_rows  # the next solve's contact list
         if forces is None:
-            forces = self._ground_forces()
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
-        finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
+            forces = self._ground_forces(contacts.foot_rows)
+        self._last_forces = forces
+        qpos, qvel = self._qpos.copy(), self._qvel.copy()
+        # One dot product per vector instead of isfinite().all(): x·0 is NaN
+        # exactly when some x is infinite or NaN.
+        finite = math.isfinite(qpos.dot(self._zero_qpos) + qvel.dot(self._zero_qvel))
         if finite:
             q, v = robot.mujoco_to_pinocchio(qpos, qvel)
             momentum = pin.computeCentroidalMomentum(robot.pin_model, self.pin_data, q, v)
             centroidal = CentroidalState(self.pin_data.com[0], momentum.linear, momentum.angular)
         else:
-            centroidal = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))
-        self._last_forces = forces
-        touching, other = self._ground_touches()
+            centroidal = self._not_measured
         # All contact frames at once; indexing copies (MuJoCo's arrays change with the next step).
-        rotation = d.xmat[self._contact_body_index].reshape(-1, 3, 3)
-        position = d.xpos[self._contact_body_index] + (rotation @ self._contact_offsets)[..., 0]
-        positions = dict(zip(robot.contact_names, position))
-        rotations = dict(zip(robot.contact_names, rotation))
+        rotation = self._xmat[self._contact_body_index].reshape(-1, 3, 3)
+        position = self._xpos[self._contact_body_index]
+        if not self._offsets_zero:
+            position += (rotation @ self._contact_offsets)[..., 0]
+        names = robot.contact_names
         state = RobotState(
             tick=tick,
             time=tick * self.base_dt,
             mass=self._mass,
             centroidal=centroidal,
-            contact_positions=positions,
-            contact_rotations=rotations,
-            contacts_active=dict(zip(robot.contact_names, touching.tolist())),
+            contact_positions=dict(zip(names, position)),
+            contact_rotations=dict(zip(names, rotation)),
+            contacts_active=dict(zip(names, contacts.touching)),
             qpos=qpos,
             qvel=qvel,
-            contact_forces=dict(zip(robot.contact_names, forces)),
+            contact_forces=dict(zip(names, forces)),
         )
         if not finite:
             cause = FallCause(state.time, "non_finite")
-        elif self.config.fall_on_contact and other is not None:
-            cause = FallCause(state.time, "contact", self._contact_pair_names(*other))
-        elif self._sunk(state):
+        elif self.config.fall_on_contact and contacts.other is not None:
+            cause = FallCause(state.time, "contact", self._contact_pair_names(*contacts.other))
+        elif self._sunk(centroidal.com_position[2], min(position[:, 2].tolist())):
             cause = FallCause(state.time, "sunk")
         else:
             return state
@@ -382,9 +473,10 @@ class MujocoSimulator(SimulationBackend):
     def _com_height_over_feet(state: RobotState) -> float:
         return float(state.centroidal.com_position[2] - min(p[2] for p in state.contact_positions.values()))
 
-    def _sunk(self, state: RobotState) -> bool:
-        """The CoM has come down towards the feet: a fall (see ``fall_height_fraction``)."""
+    def _sunk(self, com_height: float, lowest_contact: float) -> bool:
+        """The CoM at ``com_height`` [m] has come down towards the lowest contact
+        point at ``lowest_contact`` [m]: a fall (see ``fall_height_fraction``)."""
         if self._reset_height is None or self.config.fall_height_fraction <= 0.0:
             return False
-        return self._com_height_over_feet(state) < self.config.fall_height_fraction * self._reset_height
+        return com_height - lowest_contact < self.config.fall_height_fraction * self._reset_height
 
