@@ -1,6 +1,6 @@
 """The sim layer's own time per step beside MuJoCo's physics, in µs per step.
 
-    python benchmarks/sim_step.py CONFIG [--seconds S] [--repeats N] [--set key=value ...] [--json FILE]
+    python benchmarks/sim_step.py CONFIG [--seconds S] [--repeats N] [--baseline FILE] [--set key=value ...] [--json FILE]
 
 Runs CONFIG's stack for ``--seconds`` of simulated time (default 1) and keeps
 the commands its simulator received, then replays them on the simulator alone
@@ -15,6 +15,12 @@ step is timed in three parts:
 * ``hooks``: what the scheduler does with each new state on every sim step,
   the fault injector's measurement and the recorder's row.
 
+``--baseline FILE``: another version of ``mujoco_backend.py`` (e.g. ``git show
+main:src/layered_locomotion/sim/mujoco_backend.py > /tmp/base.py``) whose
+simulator is built from the same config and stepped in the same loop,
+alternating step by step with this one, so both see the same load; its states
+are checked to be the same as this one's.
+
 Prints the median and mean per step of each, over all repeats. Pin it to one
 core (``taskset -c 0``); ``sim layer`` against ``mj_step`` in one run tells
 how the layer compares with the physics under the same load.
@@ -23,6 +29,7 @@ how the layer compares with the physics under the same load.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 import time
@@ -37,6 +44,7 @@ from layered_locomotion.messages import WbcCommand
 from layered_locomotion.scheduler import build_stack
 from layered_locomotion.scheduler.faults import FaultInjector
 from layered_locomotion.scheduler.hooks import LayerStep, StepHook
+from layered_locomotion.scheduler.loop import layer_context
 from layered_locomotion.scheduler.recorder import Recorder
 
 
@@ -67,7 +75,7 @@ class PhysicsClock:
 
         return timed
 
-    def __enter__(self) -> "PhysicsClock":
+    def __enter__(self) -> PhysicsClock:
         # The backend looks the functions up on the module at each call.
         mujoco.mj_step1, mujoco.mj_step2 = (self._timed(f) for f in self._originals)
         return self
@@ -80,7 +88,59 @@ class PhysicsClock:
         return seconds
 
 
-def measure(config_path: str, *, seconds: float, repeats: int, overrides: list[str]) -> dict[str, Any]:
+def baseline_simulator(path: Path, config: Any) -> Any:
+    """The simulator of the ``mujoco_backend.py`` at ``path``, built for ``config``."""
+    spec = importlib.util.spec_from_file_location("baseline_mujoco_backend", path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"cannot load {path}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rng = np.random.default_rng(config.schedule.seed)
+    return module.MujocoSimulator(config.sim, layer_context(config, "sim", rng))
+
+
+class Replay:
+    """One simulator replaying the commands, with the per-step times of its parts [s]."""
+
+    def __init__(self, sim: Any, *, config: Any, repeats: int, steps: int) -> None:
+        self.sim, self.config = sim, config
+        self.layer, self.physics, self.hooks = (np.empty((repeats, steps)) for _ in range(3))
+        self.coms: list[np.ndarray] = []
+
+    def reset(self, plan: Any) -> None:
+        schedule = self.config.schedule
+        self.injector = FaultInjector(self.config.scenario.faults, seed=schedule.seed)
+        self.recorder = Recorder(base_dt=schedule.base_dt)
+        self.recorder.record(self.sim.reset(plan=plan), None, None)
+
+    def step(self, mj: PhysicsClock, repeat: int, index: int, command: WbcCommand, tick: int, now: float) -> None:
+        clock = time.perf_counter
+        mj.take()
+        began = clock()
+        state = self.sim.step(command, tick=tick, time=now)
+        stepped = clock()
+        self.injector.measure(state)
+        self.recorder.record(state, None, None, command)
+        done = clock()
+        self.physics[repeat, index] = mj.take()
+        self.layer[repeat, index] = stepped - began - self.physics[repeat, index]
+        self.hooks[repeat, index] = done - stepped
+
+    def finish(self) -> None:
+        self.coms.append(self.recorder.arrays()["com"])
+        self.sim.close()
+
+    def parts(self) -> dict[str, dict[str, float]]:
+        parts = {"sim layer": self.layer, "mj_step": self.physics, "hooks (fault injector + recorder)": self.hooks}
+        return {
+            name: {"median_us": 1e6 * float(np.median(t)), "mean_us": 1e6 * float(np.mean(t))}
+            for name, t in parts.items()
+        }
+
+
+def measure(
+    config_path: str, *, seconds: float, repeats: int, overrides: list[str], baseline: Path | None = None
+) -> dict[str, Any]:
     """Run, replay and time; the figures in µs per step."""
     overrides = [*overrides, f"schedule.duration_s={seconds}"]
     config = load_config(config_path, overrides=overrides)
@@ -89,53 +149,49 @@ def measure(config_path: str, *, seconds: float, repeats: int, overrides: list[s
     result = stack.run()
     if not commands.steps:
         raise SystemExit(f"the run made no simulator step: {result.error}")
-    sim, schedule = stack.sim, config.schedule
-    layer, physics, hooks = (np.empty((repeats, len(commands.steps))) for _ in range(3))
-    identical = True
-    clock = time.perf_counter
+    count = len(commands.steps)
+    replays = {"this": Replay(stack.sim, config=config, repeats=repeats, steps=count)}
+    if baseline is not None:
+        replays["baseline"] = Replay(baseline_simulator(baseline, config), config=config, repeats=repeats, steps=count)
+    order = list(replays.values())
     with PhysicsClock() as mj:
         for repeat in range(repeats):
-            injector = FaultInjector(config.scenario.faults, seed=schedule.seed)
-            recorder = Recorder(base_dt=schedule.base_dt)
-            recorder.record(sim.reset(plan=stack.planner.initial_plan()), None, None)
-            mj.take()
+            for replay in order:
+                replay.reset(stack.planner.initial_plan())
             for index, (command, tick, now) in enumerate(commands.steps):
-                began = clock()
-                state = sim.step(command, tick=tick, time=now)
-                stepped = clock()
-                injector.measure(state)
-                recorder.record(state, None, None, command)
-                done = clock()
-                physics[repeat, index] = mj.take()
-                layer[repeat, index] = stepped - began - physics[repeat, index]
-                hooks[repeat, index] = done - stepped
-            replayed = recorder.arrays()["com"]
-            identical &= bool(np.array_equal(replayed, result.log["com"][: len(replayed)]))
-    sim.close()
-    parts = {"sim layer": layer, "mj_step": physics, "hooks (fault injector + recorder)": hooks}
+                for replay in order if index % 2 else order[::-1]:  # each goes first every other step
+                    replay.step(mj, repeat, index, command, tick, now)
+            for replay in order:
+                replay.finish()
+    logged = result.log["com"]
+    identical = all(np.array_equal(com, logged[: len(com)]) for replay in order for com in replay.coms)
     return {
         "config": config_path,
         "overrides": overrides,
-        "steps": len(commands.steps),
+        "steps": count,
         "repeats": repeats,
         "replay_identical": identical,
-        "parts": {
-            name: {"median_us": 1e6 * float(np.median(t)), "mean_us": 1e6 * float(np.mean(t))}
-            for name, t in parts.items()
-        },
+        "parts": replays["this"].parts(),
+        "baseline": None if baseline is None else {"file": str(baseline), "parts": replays["baseline"].parts()},
     }
 
 
 def markdown(figures: dict[str, Any]) -> str:
-    lines = [
+    title = (
         f"{figures['config']} {' '.join(figures['overrides'])}: {figures['steps']} steps replayed "
-        f"{figures['repeats']}×, replay identical to the run: {figures['replay_identical']}",
+        f"{figures['repeats']}×, replays identical to the run: {figures['replay_identical']}"
+    )
+    lines = [
+        title,
         "",
         "| part | µs a step (median) | µs a step (mean) |",
         "|---|---|---|",
     ]
     for name, row in figures["parts"].items():
         lines.append(f"| {name} | {row['median_us']:.1f} | {row['mean_us']:.1f} |")
+    if figures["baseline"] is not None:
+        for name, row in figures["baseline"]["parts"].items():
+            lines.append(f"| baseline: {name} | {row['median_us']:.1f} | {row['mean_us']:.1f} |")
     return "\n".join(lines)
 
 
@@ -145,11 +201,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=1.0, help="simulated duration of the run [s]")
     parser.add_argument("--repeats", type=int, default=3, help="replays of the run's commands")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--baseline", type=Path, default=None, help="a mujoco_backend.py to time alongside")
     parser.add_argument("--json", type=Path, default=None, help="write the figures to this file")
     args = parser.parse_args(argv)
     if args.seconds <= 0 or args.repeats < 1:
         parser.error("--seconds must be > 0 and --repeats >= 1")
-    figures = measure(args.config, seconds=args.seconds, repeats=args.repeats, overrides=args.overrides)
+    figures = measure(
+        args.config, seconds=args.seconds, repeats=args.repeats, overrides=args.overrides, baseline=args.baseline
+    )
     print(markdown(figures))
     if args.json is not None:
         args.json.write_text(json.dumps(figures, indent=2) + "\n")

@@ -92,28 +92,24 @@ class _Push:
 
 
 class _FootRows(NamedTuple):
-    """The rows of one contact list between a foot geom and the ground.
+    """The rows of one contact list between a foot geom and the ground, as
+    plain lists (a handful of rows: NumPy's per-call cost would dominate).
 
     Attributes:
         rows: contact rows, in list order.
         feet: each row's contact (foot) index.
-        signs: (n, 1): +1 where the ground is ``geom1`` (the contact frame's
-            force is the ground's on the foot), -1 where it is ``geom2``.
-        efc_rows: (n, width): each row's ``efc_force`` entries (the pyramid's
-            4 edges, or the elliptic cone's 3 components), when every row is a
-            condim-3 contact in the constraint; else ``None``: the forces are
-            read row by row with ``mj_contactForce``.
+        ground_second: the rows whose ``geom2`` is the ground (their frame's
+            force is the foot's on the ground: negated).
         one_per_foot: no foot has two rows.
     """
 
-    rows: np.ndarray
-    feet: np.ndarray
-    signs: np.ndarray
-    efc_rows: np.ndarray | None
+    rows: list[int]
+    feet: list[int]
+    ground_second: list[int]
     one_per_foot: bool
 
 
-_NO_ROWS = _FootRows(np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros((0, 1)), None, True)
+_NO_ROWS = _FootRows([], [], [], True)
 
 
 class _GroundContacts(NamedTuple):
@@ -204,15 +200,11 @@ class MujocoSimulator(SimulationBackend):
         self.kd = robot.joint_kd * config.pd_gain_scale
         self.pin_data = robot.pin_model.createData()
         self._mass = robot.mass  # a sum over the bodies: once
-        self._wrench = np.zeros(6)  # mj_contactForce's output, reused
         self._last_forces = np.zeros((len(self.foot_geoms), 3))  # of the last step [N]
         self._zero3 = np.zeros(3)
         self._contact_offsets = np.asarray(robot.contact_offsets, dtype=float)[:, :, None]  # (n, 3, 1)
         self._offsets_zero = not np.any(self._contact_offsets)  # the contact points are the bodies' origins
         self._not_measured = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))  # of a non-finite state
-        # condim-3 rows' entries in efc_force: the pyramid's four edges, or the elliptic cone's force.
-        self._elliptic = m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-        self._efc_columns = np.arange(3 if self._elliptic else 4)
         self._foot_rows = _NO_ROWS  # of the contact list the next solve uses
 
         # Views of MjData's and MjModel's fixed-size arrays, taken once: each
@@ -349,29 +341,23 @@ class MujocoSimulator(SimulationBackend):
         contact = d.contact  # each attribute access builds a wrapper: once
         ground, geom_foot = self.ground_geom_list, self.geom_foot_list
         other = None
-        rows, feet, signs, addresses = [], [], [], []
-        condim_3 = True
-        pairs = zip(contact.geom.tolist(), contact.dist.tolist(), contact.dim.tolist(), contact.efc_address.tolist())
-        for row, ((geom1, geom2), dist, dim, address) in enumerate(pairs):
+        rows, feet, ground_second = [], [], []
+        for row, ((geom1, geom2), dist) in enumerate(zip(contact.geom.tolist(), contact.dist.tolist())):
             ground_first = ground[geom1]
             if ground_first == ground[geom2]:
                 continue  # not exactly one side is the ground
             foot = geom_foot[geom2 if ground_first else geom1]
             if foot >= 0:
-                # Every listed row carries the force it may have, the ones within the margin too.
+                # Every listed row may carry force, the ones within the margin too.
                 rows.append(row)
                 feet.append(foot)
-                signs.append(1.0 if ground_first else -1.0)
-                addresses.append(address)
-                condim_3 = condim_3 and dim == 3 and address >= 0
+                if not ground_first:
+                    ground_second.append(len(feet) - 1)
                 if dist <= 0.0:  # listed up to the geoms' margin away; touching means penetrating
                     touching[foot] = True
             elif foot == -1 and dist <= 0.0 and other is None:
                 other = (geom2, geom1) if ground_first else (geom1, geom2)
-        if not rows:
-            return _GroundContacts(touching, other, _NO_ROWS)
-        efc_rows = np.array(addresses)[:, None] + self._efc_columns if condim_3 else None
-        foot_rows = _FootRows(np.array(rows), np.array(feet), np.array(signs)[:, None], efc_rows, len(set(feet)) == len(feet))
+        foot_rows = _FootRows(rows, feet, ground_second, len(set(feet)) == len(feet)) if rows else _NO_ROWS
         return _GroundContacts(touching, other, foot_rows)
 
     def _ground_forces(self, foot_rows: _FootRows) -> np.ndarray:
@@ -382,39 +368,28 @@ class MujocoSimulator(SimulationBackend):
         and that solve used (after ``mj_forward`` or ``mj_step2``, not after
         ``mj_step1``)."""
         forces = np.zeros((len(self.foot_geoms), 3))
-        if not len(foot_rows.rows):
+        rows = foot_rows.rows
+        if not rows:
             return forces
-        d = self.data
-        contact = d.contact
-        if foot_rows.efc_rows is None:
-            wrenches = self._wrenches_by_row(foot_rows.rows)
-        else:
-            # mj_contactForce's decoding, on all rows at once and in its order of operations.
-            edges = d.efc_force[foot_rows.efc_rows]
-            if self._elliptic:
-                wrenches = edges
-            else:
-                wrenches = np.empty((len(edges), 3))
-                wrenches[:, 0] = edges[:, 0] + edges[:, 1] + edges[:, 2] + edges[:, 3]
-                wrenches[:, 1:] = (edges[:, 0::2] - edges[:, 1::2]) * contact.friction[foot_rows.rows, :2]
+        m, d = self.model, self.data
+        wrenches = np.empty((len(rows), 6))  # in each row's contact frame
+        for index, row in enumerate(rows):
+            mujoco.mj_contactForce(m, d, row, wrenches[index])
         # Frame rows are the axes (normal first, from geom1 to geom2); the force
-        # in that frame is the one geom1 exerts on geom2.
-        frames = contact.frame[foot_rows.rows].reshape(-1, 3, 3).transpose(0, 2, 1)
-        world = (frames @ wrenches[:, :, None])[..., 0] * foot_rows.signs
+        # in that frame is the one geom1 exerts on geom2. Negating the wrench
+        # negates the product exactly.
+        for index in foot_rows.ground_second:
+            np.negative(wrenches[index], out=wrenches[index])
+        frames = d.contact.frame
+        # The rows are in list order; often all of them, or a run of them: a slice, not a gather.
+        frames = frames[rows[0] : rows[-1] + 1] if rows[-1] - rows[0] == len(rows) - 1 else frames[rows]
+        world = (frames.reshape(-1, 3, 3).transpose(0, 2, 1) @ wrenches[:, :3, None])[..., 0]
         if foot_rows.one_per_foot:
-            forces[foot_rows.feet] = world
+            for index, foot in enumerate(foot_rows.feet):
+                forces[foot] = world[index]
         else:
             np.add.at(forces, foot_rows.feet, world)  # in row order
         return forces
-
-    def _wrenches_by_row(self, rows: np.ndarray) -> np.ndarray:
-        """(n, 3): ``mj_contactForce``'s force of each row, in its contact frame."""
-        m, d, wrench = self.model, self.data, self._wrench
-        wrenches = np.empty((len(rows), 3))
-        for index, row in enumerate(rows.tolist()):
-            mujoco.mj_contactForce(m, d, row, wrench)
-            wrenches[index] = wrench[:3]
-        return wrenches
 
     def _measure(self, tick: int, *, forces: np.ndarray | None = None) -> RobotState:
         """The state at ``tick``, with ``forces`` (n_feet, 3) [N] as the measured
