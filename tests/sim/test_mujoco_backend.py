@@ -215,3 +215,35 @@ def test_mujoco_warnings_are_counted_and_no_log_file_is_written(tmp_path, monkey
     assert [s.fallen for s in states] == [False, False, True, True]
     assert np.all(np.isfinite(state.qpos)) and not np.all(np.isfinite(states[-1].qpos))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("array, index, value", [("qpos", 2, np.nan), ("qvel", 7, np.inf), ("qvel", 0, -np.inf)])
+def test_a_non_finite_state_is_a_fall_and_a_huge_one_is_not(array, index, value):
+    sim = build_layer(stack_dict(), "sim")
+    sim.reset()
+    getattr(sim.data, array)[index] = 1e300  # finite: measured, not a fall for being non-finite
+    huge = sim._measure(0)
+    assert huge.fall_cause is None or huge.fall_cause.kind != "non_finite"
+    assert np.isfinite(huge.centroidal.com_position).all()
+    getattr(sim.data, array)[index] = value
+    state = sim._measure(0)
+    assert state.fallen and state.fall_cause.kind == "non_finite"
+    assert not np.isfinite(getattr(state, array)[index])
+
+
+def test_joint_damping_follows_the_command_s_velocity_references():
+    sim = build_layer(stack_dict(), "sim")
+    sim.reset()
+    nominal = sim.robot.nominal_configuration()[7:]
+    with_velocities = WbcCommand(tick=0, joint_positions=nominal, joint_velocities=np.zeros_like(nominal))
+    positions_only = WbcCommand(tick=0, joint_positions=nominal)
+    dampings = []
+    for command in (PASSIVE, with_velocities, with_velocities, positions_only, with_velocities, PASSIVE):
+        sim.step(command, tick=0, time=0.0)
+        dampings.append(sim.model.dof_damping[6:].copy())
+    kd = sim.kd
+    for damping, expected in zip(dampings, (0.0, kd, kd, 0.0, kd, 0.0)):
+        np.testing.assert_array_equal(damping, np.broadcast_to(expected, damping.shape))
+    assert np.all(sim.model.dof_damping[:6] == 0.0)  # the free joint is never damped
+    torques = sim.joint_torques(with_velocities)  # a new array, the same as the one MuJoCo got
+    np.testing.assert_array_equal(torques, sim.joint_torques(with_velocities, out=np.empty(sim.model.nu)))

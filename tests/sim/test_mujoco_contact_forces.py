@@ -79,3 +79,70 @@ def test_standing_forces_carry_the_weight():
     assert np.abs(mean[:2]).max() < 0.5
     for name, force in sim.contact_forces().items():  # the same forces as the last state's
         np.testing.assert_array_equal(force, state.contact_forces[name])
+
+
+def _forces_row_by_row(sim) -> np.ndarray:
+    """Each foot's ground force from the current contact list and solve, one
+    ``mj_contactForce`` per row rotated by the row's frame (the definition)."""
+    import mujoco
+
+    m, d = sim.model, sim.data
+    forces, wrench = np.zeros((len(sim.foot_geoms), 3)), np.zeros(6)
+    for row in range(d.ncon):
+        geom1, geom2 = (int(g) for g in d.contact.geom[row])
+        if sim.ground_geom[geom1] == sim.ground_geom[geom2]:
+            continue
+        foot = sim.geom_foot[geom2 if sim.ground_geom[geom1] else geom1]
+        if foot < 0:
+            continue
+        mujoco.mj_contactForce(m, d, row, wrench)
+        sign = 1.0 if sim.ground_geom[geom1] else -1.0  # the frame's force is geom1's on geom2
+        forces[foot] += sign * (d.contact.frame[row].reshape(3, 3).T @ wrench[:3])
+    return forces
+
+
+STAND_ON_A_BOX = {"kind": "pyramid_stairs", "rise": 0.05, "go": 0.3, "levels": 1, "top_size": 2.0, "center": [0.0, 0.0]}
+
+
+@pytest.mark.parametrize(
+    "robot, terrain, lift, exercised",
+    [
+        ("aliengo", None, 0.0, "feet lifting and landing"),
+        ("aliengo", STAND_ON_A_BOX, 0.07, "the ground as geom2 (foot sphere on a box)"),
+        ("g1", None, 0.0, "several rows per foot (box soles)"),
+    ],
+)
+def test_measured_forces_are_the_row_by_row_forces_bit_for_bit(monkeypatch, robot, terrain, lift, exercised):
+    import mujoco
+
+    scenario = {"terrain": terrain} if terrain else {}
+    height = build_layer(stack_dict(robot), "sim").robot.nominal_configuration()[2]
+    sim = build_layer(stack_dict(robot, **scenario), "sim", pd_gain_scale=5.0, initial_base_position=[0.0, 0.0, height + lift])
+    expected: list[np.ndarray] = []
+    step1 = mujoco.mj_step1
+
+    def step1_after_reading(m, d):  # between mj_step2 and mj_step1: this solve's contact list
+        expected.append(_forces_row_by_row(sim))
+        step1(m, d)
+
+    monkeypatch.setattr(mujoco, "mj_step1", step1_after_reading)
+    stand, lift_legs = _stepping_commands(sim) if robot == "aliengo" else (hold := _posture_command(sim.robot.nominal_configuration()[7:]), hold)
+    state = sim.reset()
+    np.testing.assert_array_equal(np.array(list(state.contact_forces.values())), _forces_row_by_row(sim))
+    seen = {"ground second": False, "several rows": False, "touching": set()}
+    for tick in range(400):
+        command = lift_legs if terrain is None and tick >= 100 and (tick // 100) % 2 == 0 else stand
+        state = sim.step(command, tick=tick, time=tick * sim.base_dt)
+        measured = np.array([state.contact_forces[name] for name in sim.robot.contact_names])
+        np.testing.assert_array_equal(measured, expected[-1], err_msg=f"tick {tick}")
+        rows = sim._foot_rows
+        seen["ground second"] |= bool(rows.ground_second)
+        seen["several rows"] |= not rows.one_per_foot
+        seen["touching"].add(sum(state.contacts_active.values()))
+    assert not state.fallen
+    if exercised.startswith("feet"):
+        assert len(seen["touching"]) > 1
+    elif exercised.startswith("the ground as geom2"):
+        assert seen["ground second"]
+    else:
+        assert seen["several rows"]

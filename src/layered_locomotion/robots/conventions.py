@@ -43,18 +43,21 @@ class MujocoState(NamedTuple):
     """Velocity, size ``nv``."""
 
 
-def quat_multiply(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Hamilton product ``a ⊗ b`` of ``w x y z`` quaternions."""
+def _hamilton(a, b) -> tuple:
+    """``a ⊗ b`` of ``w x y z`` quaternions given as sequences, as a tuple."""
     aw, ax, ay, az = a
     bw, bx, by, bz = b
-    return np.array(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ]
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
     )
+
+
+def quat_multiply(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Hamilton product ``a ⊗ b`` of ``w x y z`` quaternions."""
+    return np.array(_hamilton(a, b))
 
 
 def quat_conjugate(quat: FloatArray) -> FloatArray:
@@ -113,6 +116,8 @@ class FloatingBaseConvention:
         # As Python floats: the same IEEE arithmetic as on NumPy scalars, without
         # their per-operation overhead (these run at the sim rate).
         self._root_quat_inverse = quat_conjugate(self._root_quat).tolist()
+        # x - 0.0 is x, bit for bit: no subtraction when every offset is +0.
+        self._no_joint_offsets = not self._joint_offsets.any() and not np.signbit(self._joint_offsets).any()
         self.nq = 7 + self._joint_offsets.size
         self.nv = 6 + self._joint_offsets.size
 
@@ -127,15 +132,16 @@ class FloatingBaseConvention:
         qpos = self._check("qpos", qpos, self.nq)
         qvel = self._check("qvel", qvel, self.nv)
         base = qpos[3:7]
-        quat = (base / math.sqrt(base.dot(base))).tolist()  # np.linalg.norm's own formula
+        norm = math.sqrt(base.dot(base))  # np.linalg.norm's own formula
+        w, x, y, z = base.tolist()
+        quat = (w / norm, x / norm, y / norm, z / norm)
         rotation = quat_to_matrix(quat)
-        local_quat = quat_multiply(self._root_quat_inverse, quat)
+        local_w, local_x, local_y, local_z = _hamilton(self._root_quat_inverse, quat)
 
         q = np.empty(self.nq)
         q[:3] = self._root_rotation.T @ (qpos[:3] - self._root_translation)
-        q[3:6] = local_quat[1:]
-        q[6] = local_quat[0]
-        q[7:] = qpos[7:] - self._joint_offsets
+        q[3:7] = (local_x, local_y, local_z, local_w)
+        q[7:] = qpos[7:] if self._no_joint_offsets else qpos[7:] - self._joint_offsets
 
         v = qvel.copy()
         v[:3] = rotation.T @ qvel[:3]

@@ -39,7 +39,6 @@ back to its initial pose.
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -101,15 +100,17 @@ class _FootRows(NamedTuple):
         ground_second: the rows whose ``geom2`` is the ground (their frame's
             force is the foot's on the ground: negated).
         one_per_foot: no foot has two rows.
+        every_foot: one row per foot, in foot order (the rows' forces are the feet's).
     """
 
     rows: list[int]
     feet: list[int]
     ground_second: list[int]
     one_per_foot: bool
+    every_foot: bool
 
 
-_NO_ROWS = _FootRows([], [], [], True)
+_NO_ROWS = _FootRows([], [], [], True, False)
 
 
 class _GroundContacts(NamedTuple):
@@ -206,6 +207,7 @@ class MujocoSimulator(SimulationBackend):
         self._offsets_zero = not np.any(self._contact_offsets)  # the contact points are the bodies' origins
         self._not_measured = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))  # of a non-finite state
         self._foot_rows = _NO_ROWS  # of the contact list the next solve uses
+        self._every_foot = list(range(len(self.foot_geoms)))
 
         # Views of MjData's and MjModel's fixed-size arrays, taken once: each
         # attribute access builds a new view, and these are read every step.
@@ -217,10 +219,9 @@ class MujocoSimulator(SimulationBackend):
         self._joint_damping = m.dof_damping[6:]
         self._damped: bool | None = None  # the joint damping holds Kd (None: not set yet)
         self._pd_term = np.zeros(m.nu)  # a PD term, computed in place
-        # x·0 is 0 for a finite x and NaN for an infinite or NaN one (see _measure).
-        self._zero_qpos, self._zero_qvel = np.zeros(m.nq), np.zeros(m.nv)
+        self._zero_torques = np.zeros(m.nu)
         self._recorder = None
-        self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
+        self._sink_limit: float | None = None  # CoM height over the lowest contact that is a fall [m]
         self._warnings = dict.fromkeys(_WARNINGS, 0)  # MuJoCo's warnings so far this run
         if config.video_path is not None:
             from layered_locomotion.sim.mujoco_video import VideoRecorder
@@ -241,9 +242,10 @@ class MujocoSimulator(SimulationBackend):
         mujoco.mj_forward(m, d)
         self._warnings = dict.fromkeys(_WARNINGS, 0)
         self._collect_warnings()
-        self._reset_height = None
+        self._sink_limit = None
         state = self._measure(0)
-        self._reset_height = self._com_height_over_feet(state)
+        if self.config.fall_height_fraction > 0.0:
+            self._sink_limit = self.config.fall_height_fraction * self._com_height_over_feet(state)
         return state
 
     def step(self, command: WbcCommand, *, tick: int, time: float) -> RobotState:
@@ -263,9 +265,11 @@ class MujocoSimulator(SimulationBackend):
         # Moved into our counters and zeroed, so that each occurrence is seen
         # (MuJoCo passes the text to the handler only when its counter is 0).
         numbers = self._warning_numbers  # a view of MjData's counters
-        if numbers.any():
-            for index in np.flatnonzero(numbers).tolist():
-                self._warnings[_WARNINGS[index]] += int(numbers[index])
+        counts = numbers.tolist()  # (a few ints: cheaper to test in Python)
+        if any(counts):
+            for index, count in enumerate(counts):
+                if count:
+                    self._warnings[_WARNINGS[index]] += count
             numbers[:] = 0
 
     def warning_counts(self) -> dict[str, int]:
@@ -290,9 +294,10 @@ class MujocoSimulator(SimulationBackend):
         wrist), where a motor board running at tens of kHz is not.
         """
         torque = np.zeros(self.model.nu) if out is None else out
-        torque.fill(0.0)
         if command.joint_torques is not None:
-            torque += command.joint_torques
+            np.add(self._zero_torques, command.joint_torques, out=torque)  # 0 + τ, not a copy: +0 for a -0
+        else:
+            torque.fill(0.0)
         damped = False
         if self.config.joint_pd:
             term = self._pd_term
@@ -357,7 +362,10 @@ class MujocoSimulator(SimulationBackend):
                     touching[foot] = True
             elif foot == -1 and dist <= 0.0 and other is None:
                 other = (geom2, geom1) if ground_first else (geom1, geom2)
-        foot_rows = _FootRows(rows, feet, ground_second, len(set(feet)) == len(feet)) if rows else _NO_ROWS
+        if not rows:
+            return _GroundContacts(touching, other, _NO_ROWS)
+        every_foot = feet == self._every_foot
+        foot_rows = _FootRows(rows, feet, ground_second, every_foot or len(set(feet)) == len(feet), every_foot)
         return _GroundContacts(touching, other, foot_rows)
 
     def _ground_forces(self, foot_rows: _FootRows) -> np.ndarray:
@@ -367,10 +375,9 @@ class MujocoSimulator(SimulationBackend):
         Valid only while ``d.contact`` is the list ``foot_rows`` was read from
         and that solve used (after ``mj_forward`` or ``mj_step2``, not after
         ``mj_step1``)."""
-        forces = np.zeros((len(self.foot_geoms), 3))
         rows = foot_rows.rows
         if not rows:
-            return forces
+            return np.zeros((len(self.foot_geoms), 3))
         m, d = self.model, self.data
         wrenches = np.empty((len(rows), 6))  # in each row's contact frame
         for index, row in enumerate(rows):
@@ -384,9 +391,11 @@ class MujocoSimulator(SimulationBackend):
         # The rows are in list order; often all of them, or a run of them: a slice, not a gather.
         frames = frames[rows[0] : rows[-1] + 1] if rows[-1] - rows[0] == len(rows) - 1 else frames[rows]
         world = (frames.reshape(-1, 3, 3).transpose(0, 2, 1) @ wrenches[:, :3, None])[..., 0]
+        if foot_rows.every_foot:
+            return world
+        forces = np.zeros((len(self.foot_geoms), 3))
         if foot_rows.one_per_foot:
-            for index, foot in enumerate(foot_rows.feet):
-                forces[foot] = world[index]
+            forces[foot_rows.feet] = world
         else:
             np.add.at(forces, foot_rows.feet, world)  # in row order
         return forces
@@ -401,9 +410,7 @@ class MujocoSimulator(SimulationBackend):
             forces = self._ground_forces(contacts.foot_rows)
         self._last_forces = forces
         qpos, qvel = self._qpos.copy(), self._qvel.copy()
-        # One dot product per vector instead of isfinite().all(): x·0 is NaN
-        # exactly when some x is infinite or NaN.
-        finite = math.isfinite(qpos.dot(self._zero_qpos) + qvel.dot(self._zero_qvel))
+        finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
         if finite:
             q, v = robot.mujoco_to_pinocchio(qpos, qvel)
             momentum = pin.computeCentroidalMomentum(robot.pin_model, self.pin_data, q, v)
@@ -432,7 +439,9 @@ class MujocoSimulator(SimulationBackend):
             cause = FallCause(state.time, "non_finite")
         elif self.config.fall_on_contact and contacts.other is not None:
             cause = FallCause(state.time, "contact", self._contact_pair_names(*contacts.other))
-        elif self._sunk(centroidal.com_position[2], min(position[:, 2].tolist())):
+        elif self._sink_limit is not None and (
+            centroidal.com_position[2] - min(position[:, 2].tolist()) < self._sink_limit
+        ):  # the CoM has come down towards the feet (see fall_height_fraction)
             cause = FallCause(state.time, "sunk")
         else:
             return state
@@ -447,11 +456,3 @@ class MujocoSimulator(SimulationBackend):
     @staticmethod
     def _com_height_over_feet(state: RobotState) -> float:
         return float(state.centroidal.com_position[2] - min(p[2] for p in state.contact_positions.values()))
-
-    def _sunk(self, com_height: float, lowest_contact: float) -> bool:
-        """The CoM at ``com_height`` [m] has come down towards the lowest contact
-        point at ``lowest_contact`` [m]: a fall (see ``fall_height_fraction``)."""
-        if self._reset_height is None or self.config.fall_height_fraction <= 0.0:
-            return False
-        return com_height - lowest_contact < self.config.fall_height_fraction * self._reset_height
-
