@@ -247,3 +247,15 @@ def test_joint_damping_follows_the_command_s_velocity_references():
     assert np.all(sim.model.dof_damping[:6] == 0.0)  # the free joint is never damped
     torques = sim.joint_torques(with_velocities)  # a new array, the same as the one MuJoCo got
     np.testing.assert_array_equal(torques, sim.joint_torques(with_velocities, out=np.empty(sim.model.nu)))
+
+
+@pytest.mark.parametrize("array, index, value", [("qpos", 9, np.nan), ("qvel", 3, np.inf)])
+def test_a_step_into_a_non_finite_state_is_a_fall(array, index, value):
+    # The step path trusts mj_step1's own check of qpos and qvel: it must warn here.
+    sim = build_layer(stack_dict(), "sim")
+    sim.reset()
+    assert not sim.step(PASSIVE, tick=0, time=0.0).fallen
+    getattr(sim.data, array)[index] = value  # integrated by the next mj_step2
+    state = sim.step(PASSIVE, tick=1, time=sim.base_dt)
+    assert state.fallen and state.fall_cause.kind == "non_finite"
+    assert sim.warning_counts()  # MuJoCo said so

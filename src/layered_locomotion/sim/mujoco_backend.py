@@ -60,6 +60,7 @@ from layered_locomotion.terrain import terrain_rng
 _log = logging.getLogger(__name__)
 
 _WARNINGS = tuple(mujoco.mjtWarning(w) for w in range(int(mujoco.mjtWarning.mjNWARNING)))
+_BAD_QPOS, _BAD_QVEL = int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL)
 
 
 def _log_mujoco_warning(message: str) -> None:
@@ -258,19 +259,24 @@ class MujocoSimulator(SimulationBackend):
         mujoco.mj_step1(m, d)
         if self._recorder is not None:
             self._recorder.maybe_capture(d, time=time + m.opt.timestep)
-        self._collect_warnings()
-        return self._measure(tick + self.period_ticks, forces=forces)
+        bad_state = self._collect_warnings()
+        return self._measure(tick + self.period_ticks, forces=forces, known_finite=not bad_state)
 
-    def _collect_warnings(self) -> None:
+    def _collect_warnings(self) -> bool:
+        """Count MuJoCo's warnings since the last call; whether one of them said
+        that ``qpos`` or ``qvel`` has a NaN, an infinity or a value beyond
+        ``mjMAXVAL`` (``mj_step1`` checks both, ``mj_forward`` does not)."""
         # Moved into our counters and zeroed, so that each occurrence is seen
         # (MuJoCo passes the text to the handler only when its counter is 0).
         numbers = self._warning_numbers  # a view of MjData's counters
         counts = numbers.tolist()  # (a few ints: cheaper to test in Python)
-        if any(counts):
-            for index, count in enumerate(counts):
-                if count:
-                    self._warnings[_WARNINGS[index]] += count
-            numbers[:] = 0
+        if not any(counts):
+            return False
+        for index, count in enumerate(counts):
+            if count:
+                self._warnings[_WARNINGS[index]] += count
+        numbers[:] = 0
+        return bool(counts[_BAD_QPOS] or counts[_BAD_QVEL])
 
     def warning_counts(self) -> dict[str, int]:
         return {warning.name: count for warning, count in self._warnings.items() if count}
@@ -400,9 +406,11 @@ class MujocoSimulator(SimulationBackend):
             np.add.at(forces, foot_rows.feet, world)  # in row order
         return forces
 
-    def _measure(self, tick: int, *, forces: np.ndarray | None = None) -> RobotState:
+    def _measure(self, tick: int, *, forces: np.ndarray | None = None, known_finite: bool = False) -> RobotState:
         """The state at ``tick``, with ``forces`` (n_feet, 3) [N] as the measured
-        ground forces; None: from the current solve (valid after ``mj_forward``)."""
+        ground forces; None: from the current solve (valid after ``mj_forward``).
+        ``known_finite``: ``mj_step1`` checked this ``qpos`` and ``qvel`` and did
+        not warn, so every value is finite (within ``mjMAXVAL``)."""
         robot = self.robot
         contacts = self._ground_contacts()
         self._foot_rows = contacts.foot_rows  # the next solve's contact list
@@ -410,7 +418,7 @@ class MujocoSimulator(SimulationBackend):
             forces = self._ground_forces(contacts.foot_rows)
         self._last_forces = forces
         qpos, qvel = self._qpos.copy(), self._qvel.copy()
-        finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
+        finite = known_finite or bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
         if finite:
             q, v = robot.mujoco_to_pinocchio(qpos, qvel)
             momentum = pin.computeCentroidalMomentum(robot.pin_model, self.pin_data, q, v)
