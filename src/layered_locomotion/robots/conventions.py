@@ -116,8 +116,10 @@ class FloatingBaseConvention:
         # As Python floats: the same IEEE arithmetic as on NumPy scalars, without
         # their per-operation overhead (these run at the sim rate).
         self._root_quat_inverse = quat_conjugate(self._root_quat).tolist()
-        # x - 0.0 is x, bit for bit: no subtraction when every offset is +0.
+        # x - 0.0 is x, bit for bit: no subtraction when every offset is +0; and
+        # Iᵀ t is t (up to the sign of a zero): no product for an identity placement.
         self._no_joint_offsets = not self._joint_offsets.any() and not np.signbit(self._joint_offsets).any()
+        self._identity_root = bool(np.array_equal(self._root_rotation, np.eye(3)))
         self.nq = 7 + self._joint_offsets.size
         self.nv = 6 + self._joint_offsets.size
 
@@ -139,7 +141,8 @@ class FloatingBaseConvention:
         local_w, local_x, local_y, local_z = _hamilton(self._root_quat_inverse, quat)
 
         q = np.empty(self.nq)
-        q[:3] = self._root_rotation.T @ (qpos[:3] - self._root_translation)
+        offset = qpos[:3] - self._root_translation
+        q[:3] = offset if self._identity_root else self._root_rotation.T @ offset
         q[3:7] = (local_x, local_y, local_z, local_w)
         q[7:] = qpos[7:] if self._no_joint_offsets else qpos[7:] - self._joint_offsets
 
