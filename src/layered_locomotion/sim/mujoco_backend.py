@@ -98,8 +98,8 @@ class _FootRows(NamedTuple):
     Attributes:
         rows: contact rows, in list order.
         feet: each row's contact (foot) index.
-        ground_second: the rows whose ``geom2`` is the ground (their frame's
-            force is the foot's on the ground: negated).
+        ground_second: indices into ``rows`` of the rows whose ``geom2`` is
+            the ground (their frame's force is the foot's on the ground: negated).
         one_per_foot: no foot has two rows.
         every_foot: one row per foot, in foot order (the rows' forces are the feet's).
     """
