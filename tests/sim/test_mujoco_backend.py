@@ -259,3 +259,22 @@ def test_a_step_into_a_non_finite_state_is_a_fall(array, index, value):
     state = sim.step(PASSIVE, tick=1, time=sim.base_dt)
     assert state.fallen and state.fall_cause.kind == "non_finite"
     assert sim.warning_counts()  # MuJoCo said so
+
+
+def test_contact_rotations_are_the_bodies_frames_at_the_measurement_and_survive_a_pickle():
+    import pickle
+
+    sim = build_layer(stack_dict(), "sim")
+    state = sim.reset()
+    at_reset = sim.data.xmat[sim.contact_bodies].reshape(-1, 3, 3).copy()
+    moved = sim.step(hold_posture(sim), tick=0, time=0.0)
+    rotations = state.contact_rotations
+    assert list(rotations) == list(sim.robot.contact_names) and len(rotations) == 4 and "FL" in rotations
+    for name, expected in zip(sim.robot.contact_names, at_reset):
+        np.testing.assert_array_equal(rotations[name], expected)  # not changed by the step
+    for name, body in zip(sim.robot.contact_names, sim.contact_bodies):
+        np.testing.assert_array_equal(moved.contact_rotations[name], sim.data.xmat[body].reshape(3, 3))
+    copied = pickle.loads(pickle.dumps(state))  # as a parallel layer's worker receives it
+    assert list(copied.contact_rotations) == list(rotations)
+    for name in rotations:
+        np.testing.assert_array_equal(copied.contact_rotations[name], rotations[name])

@@ -39,6 +39,7 @@ back to its initial pose.
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterator, Mapping
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -122,6 +123,36 @@ class _GroundContacts(NamedTuple):
     touching: list[bool]
     other: tuple[int, int] | None
     foot_rows: _FootRows
+
+
+class _ContactRotations(Mapping[str, np.ndarray]):
+    """Contact name -> contact frame orientation (3, 3), from one (n, 9) copy
+    of the bodies' rotations taken at the measurement and split into
+    per-contact arrays when first read (the controllers seldom read them, the
+    recorder never)."""
+
+    __slots__ = ("_names", "_rotations", "_split")
+
+    def __init__(self, names: tuple[str, ...], rotations: np.ndarray) -> None:
+        self._names, self._rotations = names, rotations
+        self._split: dict[str, np.ndarray] | None = None
+
+    def _mapping(self) -> dict[str, np.ndarray]:
+        if self._split is None:
+            self._split = dict(zip(self._names, self._rotations.reshape(-1, 3, 3)))
+        return self._split
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._mapping()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __repr__(self) -> str:
+        return repr(self._mapping())
 
 
 class MujocoSimulator(SimulationBackend):
@@ -426,10 +457,10 @@ class MujocoSimulator(SimulationBackend):
         else:
             centroidal = self._not_measured
         # All contact frames at once; indexing copies (MuJoCo's arrays change with the next step).
-        rotation = self._xmat[self._contact_body_index].reshape(-1, 3, 3)
+        rotations = self._xmat[self._contact_body_index]
         position = self._xpos[self._contact_body_index]
         if not self._offsets_zero:
-            position += (rotation @ self._contact_offsets)[..., 0]
+            position += (rotations.reshape(-1, 3, 3) @ self._contact_offsets)[..., 0]
         names = robot.contact_names
         state = RobotState(
             tick=tick,
@@ -437,7 +468,7 @@ class MujocoSimulator(SimulationBackend):
             mass=self._mass,
             centroidal=centroidal,
             contact_positions=dict(zip(names, position)),
-            contact_rotations=dict(zip(names, rotation)),
+            contact_rotations=_ContactRotations(names, rotations),
             contacts_active=dict(zip(names, contacts.touching)),
             qpos=qpos,
             qvel=qvel,
