@@ -2,24 +2,29 @@
 
     python benchmarks/sim_step.py CONFIG [--seconds S] [--repeats N] [--baseline FILE] [--set key=value ...] [--json FILE]
 
-Runs CONFIG's stack for ``--seconds`` of simulated time (default 1) and keeps
-the commands its simulator received, then replays them on the simulator alone
-``--repeats`` times (MuJoCo is deterministic: the same states each time; the
-replay's CoM is checked against the run's log, bit for bit). Each replayed
-step is timed in three parts:
+Runs CONFIG's stack for ``--seconds`` of simulated time (default 1), timing
+each simulator step in the loop among the other layers (``... (in the loop)``),
+and keeps the commands its simulator received; then replays them on the
+simulator alone ``--repeats`` times (MuJoCo is deterministic: the same states
+each time; the replay's CoM is checked against the run's log, bit for bit).
+Each step is timed in parts:
 
 * ``sim layer``: the simulator's ``step`` less MuJoCo's physics: actuation,
   external forces, contact measurement, centroidal state, the ``RobotState``;
 * ``mj_step``: MuJoCo's ``mj_step2`` + ``mj_step1`` themselves (timed by
   wrapping the two functions the backend calls);
-* ``hooks``: what the scheduler does with each new state on every sim step,
-  the fault injector's measurement and the recorder's row.
+* ``hooks`` (replay only): what the scheduler does with each new state on
+  every sim step, the fault injector's measurement and the recorder's row.
+
+The medians are what to compare: a step that the OS preempts costs
+milliseconds and moves the means.
 
 ``--baseline FILE``: another version of ``mujoco_backend.py`` (e.g. ``git show
-main:src/layered_locomotion/sim/mujoco_backend.py > /tmp/base.py``) whose
-simulator is built from the same config and stepped in the same loop,
-alternating step by step with this one, so both see the same load; its states
-are checked to be the same as this one's.
+main:src/layered_locomotion/sim/mujoco_backend.py > /tmp/base.py``; it runs
+against this tree's other modules) whose simulator is built from the same
+config: run in the same stack right after this one's run, and in the replay
+stepped in the same loop, alternating step by step with this one, so that
+both see the same load; its replayed states are checked to be this one's.
 
 Prints the median and mean per step of each, over all repeats. Pin it to one
 core (``taskset -c 0``); ``sim layer`` against ``mj_step`` in one run tells
@@ -138,6 +143,38 @@ class Replay:
         }
 
 
+class LoopTimer:
+    """Per-step times [s] of a simulator's ``step`` in a stack's own run: the
+    layer (less the physics) and the physics."""
+
+    def __init__(self, sim: Any, clock: PhysicsClock) -> None:
+        self.layer: list[float] = []
+        self.physics: list[float] = []
+        step = sim.step
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            clock.take()
+            began = time.perf_counter()
+            state = step(*args, **kwargs)
+            spent, physics = time.perf_counter() - began, clock.take()
+            self.layer.append(spent - physics)
+            self.physics.append(physics)
+            return state
+
+        self.sim = sim
+        sim.step = timed  # on the instance: the loop calls stack.sim.step
+
+    def remove(self) -> None:
+        """Leave the simulator's ``step`` as it was."""
+        del self.sim.step
+
+    def parts(self) -> dict[str, dict[str, float]]:
+        return {
+            f"{name} (in the loop)": {"median_us": 1e6 * float(np.median(t)), "mean_us": 1e6 * float(np.mean(t))}
+            for name, t in (("sim layer", self.layer), ("mj_step", self.physics))
+        }
+
+
 def measure(
     config_path: str, *, seconds: float, repeats: int, overrides: list[str], baseline: Path | None = None
 ) -> dict[str, Any]:
@@ -146,7 +183,16 @@ def measure(
     config = load_config(config_path, overrides=overrides)
     commands = CommandLog()
     stack = build_stack(config, hooks=[commands])
-    result = stack.run()
+    with PhysicsClock() as mj:
+        in_loop = {"this": LoopTimer(stack.sim, mj)}
+        result = stack.run()
+        if baseline is not None:  # the same stack with the baseline's simulator, run next
+            other = build_stack(config)
+            other.sim = baseline_simulator(baseline, config)
+            in_loop["baseline"] = LoopTimer(other.sim, mj)
+            other.run()
+    for timer in in_loop.values():
+        timer.remove()
     if not commands.steps:
         raise SystemExit(f"the run made no simulator step: {result.error}")
     count = len(commands.steps)
@@ -165,14 +211,15 @@ def measure(
                 replay.finish()
     logged = result.log["com"]
     identical = all(np.array_equal(com, logged[: len(com)]) for replay in order for com in replay.coms)
+    parts = {name: {**in_loop[name].parts(), **replay.parts()} for name, replay in replays.items()}
     return {
         "config": config_path,
         "overrides": overrides,
         "steps": count,
         "repeats": repeats,
         "replay_identical": identical,
-        "parts": replays["this"].parts(),
-        "baseline": None if baseline is None else {"file": str(baseline), "parts": replays["baseline"].parts()},
+        "parts": parts["this"],
+        "baseline": None if baseline is None else {"file": str(baseline), "parts": parts["baseline"]},
     }
 
 
