@@ -107,9 +107,9 @@ STAND_ON_A_BOX = {"kind": "pyramid_stairs", "rise": 0.05, "go": 0.3, "levels": 1
 @pytest.mark.parametrize(
     "robot, terrain, lift, exercised",
     [
-        ("aliengo", None, 0.0, "feet lifting and landing"),
-        ("aliengo", STAND_ON_A_BOX, 0.07, "the ground as geom2 (foot sphere on a box)"),
-        ("g1", None, 0.0, "several rows per foot (box soles)"),
+        ("aliengo", None, 0.0, "feet lift and land"),
+        ("aliengo", STAND_ON_A_BOX, 0.07, "ground is geom2"),  # a foot sphere on a box
+        ("g1", None, 0.0, "several rows per foot"),  # box soles
     ],
 )
 def test_measured_forces_are_the_row_by_row_forces_bit_for_bit(monkeypatch, robot, terrain, lift, exercised):
@@ -117,7 +117,8 @@ def test_measured_forces_are_the_row_by_row_forces_bit_for_bit(monkeypatch, robo
 
     scenario = {"terrain": terrain} if terrain else {}
     height = build_layer(stack_dict(robot), "sim").robot.nominal_configuration()[2]
-    sim = build_layer(stack_dict(robot, **scenario), "sim", pd_gain_scale=5.0, initial_base_position=[0.0, 0.0, height + lift])
+    start = [0.0, 0.0, height + lift]
+    sim = build_layer(stack_dict(robot, **scenario), "sim", pd_gain_scale=5.0, initial_base_position=start)
     expected: list[np.ndarray] = []
     step1 = mujoco.mj_step1
 
@@ -126,23 +127,21 @@ def test_measured_forces_are_the_row_by_row_forces_bit_for_bit(monkeypatch, robo
         step1(m, d)
 
     monkeypatch.setattr(mujoco, "mj_step1", step1_after_reading)
-    stand, lift_legs = _stepping_commands(sim) if robot == "aliengo" else (hold := _posture_command(sim.robot.nominal_configuration()[7:]), hold)
+    if robot == "aliengo":
+        stand, lift_legs = _stepping_commands(sim)
+    else:
+        stand = lift_legs = _posture_command(sim.robot.nominal_configuration()[7:])
     state = sim.reset()
     np.testing.assert_array_equal(np.array(list(state.contact_forces.values())), _forces_row_by_row(sim))
-    seen = {"ground second": False, "several rows": False, "touching": set()}
+    seen = {"feet lift and land": set(), "ground is geom2": False, "several rows per foot": False}
     for tick in range(400):
         command = lift_legs if terrain is None and tick >= 100 and (tick // 100) % 2 == 0 else stand
         state = sim.step(command, tick=tick, time=tick * sim.base_dt)
         measured = np.array([state.contact_forces[name] for name in sim.robot.contact_names])
         np.testing.assert_array_equal(measured, expected[-1], err_msg=f"tick {tick}")
         rows = sim._foot_rows
-        seen["ground second"] |= bool(rows.ground_second)
-        seen["several rows"] |= not rows.one_per_foot
-        seen["touching"].add(sum(state.contacts_active.values()))
+        seen["feet lift and land"].add(sum(state.contacts_active.values()))
+        seen["ground is geom2"] |= bool(rows.ground_second)
+        seen["several rows per foot"] |= not rows.one_per_foot
     assert not state.fallen
-    if exercised.startswith("feet"):
-        assert len(seen["touching"]) > 1
-    elif exercised.startswith("the ground as geom2"):
-        assert seen["ground second"]
-    else:
-        assert seen["several rows"]
+    assert len(seen[exercised]) > 1 if exercised == "feet lift and land" else seen[exercised]
