@@ -17,7 +17,11 @@ that step used); which feet touch is read from the new state's contacts
 (after ``mj_step1``). After ``mj_step1`` the contact list is the new state's
 but ``efc_force`` is not: reading it there indexes the previous solve's
 forces by the new contacts' rows, which on a touchdown or lift-off gives
-arbitrary values (docs/mujoco.md, "Measured contact forces").
+arbitrary values (docs/mujoco.md, "Measured contact forces"). The list a
+solve uses is the one the previous ``mj_step1`` (or the reset's
+``mj_forward``) made, so the one pass over it that finds the touching feet
+also lists, for the next step's forces, the rows between a foot and the
+ground.
 
 A geom touches the ground only when it penetrates it (contact distance ≤ 0):
 MuJoCo lists contacts up to the geoms' ``margin`` away. A robot geom other
@@ -35,7 +39,9 @@ back to its initial pose.
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterator, Mapping
 from dataclasses import replace
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -55,6 +61,7 @@ from layered_locomotion.terrain import terrain_rng
 _log = logging.getLogger(__name__)
 
 _WARNINGS = tuple(mujoco.mjtWarning(w) for w in range(int(mujoco.mjtWarning.mjNWARNING)))
+_BAD_QPOS, _BAD_QVEL = int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL)
 
 
 def _log_mujoco_warning(message: str) -> None:
@@ -83,6 +90,69 @@ class _Push:
 
     def active(self, time: float) -> bool:
         return self.config.is_active(time)
+
+
+class _FootRows(NamedTuple):
+    """The rows of one contact list between a foot geom and the ground, as
+    plain lists (a handful of rows: NumPy's per-call cost would dominate).
+
+    Attributes:
+        rows: contact rows, in list order.
+        feet: each row's contact (foot) index.
+        ground_second: indices into ``rows`` of the rows whose ``geom2`` is
+            the ground (their frame's force is the foot's on the ground: negated).
+        one_per_foot: no foot has two rows.
+        every_foot: one row per foot, in foot order (the rows' forces are the feet's).
+    """
+
+    rows: list[int]
+    feet: list[int]
+    ground_second: list[int]
+    one_per_foot: bool
+    every_foot: bool
+
+
+_NO_ROWS = _FootRows([], [], [], True, False)
+
+
+class _GroundContacts(NamedTuple):
+    """One pass over a contact list: the feet that penetrate the ground, the
+    first other robot geom that does as (robot geom, ground geom), and the
+    foot rows."""
+
+    touching: list[bool]
+    other: tuple[int, int] | None
+    foot_rows: _FootRows
+
+
+class _ContactRotations(Mapping[str, np.ndarray]):
+    """Contact name -> contact frame orientation (3, 3), from one (n, 9) copy
+    of the bodies' rotations taken at the measurement and split into
+    per-contact arrays when first read (the controllers seldom read them, the
+    recorder never)."""
+
+    __slots__ = ("_names", "_rotations", "_split")
+
+    def __init__(self, names: tuple[str, ...], rotations: np.ndarray) -> None:
+        self._names, self._rotations = names, rotations
+        self._split: dict[str, np.ndarray] | None = None
+
+    def _mapping(self) -> dict[str, np.ndarray]:
+        if self._split is None:
+            self._split = dict(zip(self._names, self._rotations.reshape(-1, 3, 3)))
+        return self._split
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._mapping()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __repr__(self) -> str:
+        return repr(self._mapping())
 
 
 class MujocoSimulator(SimulationBackend):
@@ -162,14 +232,28 @@ class MujocoSimulator(SimulationBackend):
         self.kp = robot.joint_kp * config.pd_gain_scale
         self.kd = robot.joint_kd * config.pd_gain_scale
         self.pin_data = robot.pin_model.createData()
-        self._applied = np.zeros(m.nv)
         self._mass = robot.mass  # a sum over the bodies: once
-        self._wrench = np.zeros(6)  # mj_contactForce's output, reused
         self._last_forces = np.zeros((len(self.foot_geoms), 3))  # of the last step [N]
         self._zero3 = np.zeros(3)
         self._contact_offsets = np.asarray(robot.contact_offsets, dtype=float)[:, :, None]  # (n, 3, 1)
+        self._offsets_zero = not np.any(self._contact_offsets)  # the contact points are the bodies' origins
+        self._not_measured = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))  # of a non-finite state
+        self._foot_rows = _NO_ROWS  # of the contact list the next solve uses
+        self._every_foot = list(range(len(self.foot_geoms)))
+
+        # Views of MjData's and MjModel's fixed-size arrays, taken once: each
+        # attribute access builds a new view, and these are read every step.
+        d = self.data
+        self._ctrl, self._qfrc_applied = d.ctrl, d.qfrc_applied
+        self._qpos, self._qvel, self._joint_qpos = d.qpos, d.qvel, d.qpos[7:]
+        self._xpos, self._xmat = d.xpos, d.xmat
+        self._warning_numbers = d.warning.number
+        self._joint_damping = m.dof_damping[6:]
+        self._damped: bool | None = None  # the joint damping holds Kd (None: not set yet)
+        self._pd_term = np.zeros(m.nu)  # a PD term, computed in place
+        self._zero_torques = np.zeros(m.nu)
         self._recorder = None
-        self._reset_height: float | None = None  # CoM height over the lowest contact at reset [m]
+        self._sink_limit: float | None = None  # CoM height over the lowest contact that is a fall [m]
         self._warnings = dict.fromkeys(_WARNINGS, 0)  # MuJoCo's warnings so far this run
         if config.video_path is not None:
             from layered_locomotion.sim.mujoco_video import VideoRecorder
@@ -190,31 +274,40 @@ class MujocoSimulator(SimulationBackend):
         mujoco.mj_forward(m, d)
         self._warnings = dict.fromkeys(_WARNINGS, 0)
         self._collect_warnings()
-        self._reset_height = None
+        self._sink_limit = None
         state = self._measure(0)
-        self._reset_height = self._com_height_over_feet(state)
+        if self.config.fall_height_fraction > 0.0:
+            self._sink_limit = self.config.fall_height_fraction * self._com_height_over_feet(state)
         return state
 
     def step(self, command: WbcCommand, *, tick: int, time: float) -> RobotState:
-        m, d = self.model, self.data  # (joint_torques also sets the PD's joint damping)
-        d.ctrl[:] = self.joint_torques(command)
-        d.qfrc_applied[:] = self._external_forces(time)
+        m, d = self.model, self.data
+        self.joint_torques(command, out=self._ctrl)  # (also sets the PD's joint damping)
+        self._apply_external_forces(time)
         mujoco.mj_step2(m, d)
-        forces = self._ground_forces()  # the forces of this step's solve, before mj_step1 replaces its contacts
+        # The forces of this step's solve, on the contacts it used, before mj_step1 replaces them.
+        forces = self._ground_forces(self._foot_rows)
         mujoco.mj_step1(m, d)
         if self._recorder is not None:
             self._recorder.maybe_capture(d, time=time + m.opt.timestep)
-        self._collect_warnings()
-        return self._measure(tick + self.period_ticks, forces=forces)
+        bad_state = self._collect_warnings()
+        return self._measure(tick + self.period_ticks, forces=forces, known_finite=not bad_state)
 
-    def _collect_warnings(self) -> None:
+    def _collect_warnings(self) -> bool:
+        """Count MuJoCo's warnings since the last call; whether one of them said
+        that ``qpos`` or ``qvel`` has a NaN, an infinity or a value beyond
+        ``mjMAXVAL`` (``mj_step1`` checks both, ``mj_forward`` does not)."""
         # Moved into our counters and zeroed, so that each occurrence is seen
         # (MuJoCo passes the text to the handler only when its counter is 0).
-        numbers = self.data.warning.number  # a view of MjData's counters
-        if numbers.any():
-            for index in np.flatnonzero(numbers).tolist():
-                self._warnings[_WARNINGS[index]] += int(numbers[index])
-            numbers[:] = 0
+        numbers = self._warning_numbers  # a view of MjData's counters
+        counts = numbers.tolist()  # (a few ints: cheaper to test in Python)
+        if not any(counts):
+            return False
+        for index, count in enumerate(counts):
+            if count:
+                self._warnings[_WARNINGS[index]] += count
+        numbers[:] = 0
+        return bool(counts[_BAD_QPOS] or counts[_BAD_QVEL])
 
     def warning_counts(self) -> dict[str, int]:
         return {warning.name: count for warning, count in self._warnings.items() if count}
@@ -226,9 +319,10 @@ class MujocoSimulator(SimulationBackend):
 
     # ------------------------------------------------------------------ actuation
 
-    def joint_torques(self, command: WbcCommand) -> np.ndarray:
+    def joint_torques(self, command: WbcCommand, *, out: np.ndarray | None = None) -> np.ndarray:
         """Motor torques [N m] for ``command`` at the current state (before clipping
-        to the actuator ranges, which MuJoCo applies), and the joint damping.
+        to the actuator ranges, which MuJoCo applies), and the joint damping;
+        ``out``: the array to write them to (size ``nu``; default: a new one).
 
         The PD's damping ``−Kd q̇`` is not in the returned torque: it is MuJoCo's
         joint damping (``dof_damping`` = Kd while the command has velocity
@@ -236,24 +330,32 @@ class MujocoSimulator(SimulationBackend):
         explicit ``Kd`` at 1 kHz is unstable on light joints (Kd dt / I > 2 for a
         wrist), where a motor board running at tens of kHz is not.
         """
-        d = self.data
-        torque = np.zeros(self.model.nu)
+        torque = np.zeros(self.model.nu) if out is None else out
         if command.joint_torques is not None:
-            torque += command.joint_torques
-        damping = 0.0
+            np.add(self._zero_torques, command.joint_torques, out=torque)  # 0 + τ, not a copy: +0 for a -0
+        else:
+            torque.fill(0.0)
+        damped = False
         if self.config.joint_pd:
+            term = self._pd_term
             if command.joint_positions is not None:
-                torque += self.kp * (command.joint_positions - d.qpos[7:])
+                np.subtract(command.joint_positions, self._joint_qpos, out=term)
+                term *= self.kp
+                torque += term
             if command.joint_velocities is not None:
-                torque += self.kd * command.joint_velocities
-                damping = self.kd
-        self.model.dof_damping[6:] = damping
+                np.multiply(self.kd, command.joint_velocities, out=term)
+                torque += term
+                damped = True
+        if damped is not self._damped:  # written only when it changes
+            self._joint_damping[:] = self.kd if damped else 0.0
+            self._damped = damped
         return torque
 
-    def _external_forces(self, time: float) -> np.ndarray:
+    def _apply_external_forces(self, time: float) -> None:
+        """The scenario's pushes and CoM force at ``time`` [s] into ``qfrc_applied``."""
         m, d = self.model, self.data
-        applied = self._applied
-        applied[:] = 0.0
+        applied = self._qfrc_applied
+        applied.fill(0.0)
         zero = self._zero3
         for push in self.pushes:
             if push.active(time):
@@ -261,7 +363,6 @@ class MujocoSimulator(SimulationBackend):
         if self._com_force_on and time >= self.com_force_start - 1e-9:
             point = d.subtree_com[self.root_body]
             mujoco.mj_applyFT(m, d, self.com_force, zero, point, self.root_body, applied)
-        return applied
 
     # ------------------------------------------------------------------ measurement
 
@@ -271,102 +372,115 @@ class MujocoSimulator(SimulationBackend):
         world frame."""
         return dict(zip(self.robot.contact_names, self._last_forces))
 
-    def _ground_forces(self) -> np.ndarray:
-        """The force the ground exerts on each foot (n_feet, 3) [N], world frame,
-        summed over the foot's contacts, from the last constraint solve.
-
-        Valid only while ``d.contact`` is the list that solve used (after
-        ``mj_forward`` or ``mj_step2``, not after ``mj_step1``)."""
-        m, d = self.model, self.data
-        forces = np.zeros((len(self.foot_geoms), 3))
+    def _ground_contacts(self) -> _GroundContacts:
+        """One pass over the current contact list (see :class:`_GroundContacts`)."""
+        d = self.data
+        touching = [False] * len(self.foot_geoms)
         if d.ncon == 0:
-            return forces
+            return _GroundContacts(touching, None, _NO_ROWS)
+        # A handful of contacts: plain Python on lists beats NumPy's per-call
+        # overhead here (this runs every sim step).
         contact = d.contact  # each attribute access builds a wrapper: once
         ground, geom_foot = self.ground_geom_list, self.geom_foot_list
-        frames, wrench = None, self._wrench
-        for row, (geom1, geom2) in enumerate(contact.geom.tolist()):
+        other = None
+        rows, feet, ground_second = [], [], []
+        for row, ((geom1, geom2), dist) in enumerate(zip(contact.geom.tolist(), contact.dist.tolist())):
             ground_first = ground[geom1]
             if ground_first == ground[geom2]:
                 continue  # not exactly one side is the ground
             foot = geom_foot[geom2 if ground_first else geom1]
-            if foot < 0:
-                continue
-            if frames is None:
-                frames = contact.frame
-            # Every listed contact row, the ones within the margin too: they may carry force.
-            mujoco.mj_contactForce(m, d, row, wrench)
-            # Frame rows are the axes (normal first, from geom1 to geom2); the force
-            # in that frame is the one geom1 exerts on geom2.
-            sign = 1.0 if ground_first else -1.0
-            forces[foot] += sign * (frames[row].reshape(3, 3).T @ wrench[:3])
+            if foot >= 0:
+                # Every listed row may carry force, the ones within the margin too.
+                rows.append(row)
+                feet.append(foot)
+                if not ground_first:
+                    ground_second.append(len(feet) - 1)
+                if dist <= 0.0:  # listed up to the geoms' margin away; touching means penetrating
+                    touching[foot] = True
+            elif foot == -1 and dist <= 0.0 and other is None:
+                other = (geom2, geom1) if ground_first else (geom1, geom2)
+        if not rows:
+            return _GroundContacts(touching, other, _NO_ROWS)
+        every_foot = feet == self._every_foot
+        foot_rows = _FootRows(rows, feet, ground_second, every_foot or len(set(feet)) == len(feet), every_foot)
+        return _GroundContacts(touching, other, foot_rows)
+
+    def _ground_forces(self, foot_rows: _FootRows) -> np.ndarray:
+        """The force the ground exerts on each foot (n_feet, 3) [N], world frame,
+        summed over the foot's rows, from the last constraint solve.
+
+        Valid only while ``d.contact`` is the list ``foot_rows`` was read from
+        and that solve used (after ``mj_forward`` or ``mj_step2``, not after
+        ``mj_step1``)."""
+        rows = foot_rows.rows
+        if not rows:
+            return np.zeros((len(self.foot_geoms), 3))
+        m, d = self.model, self.data
+        wrenches = np.empty((len(rows), 6))  # in each row's contact frame
+        for index, row in enumerate(rows):
+            mujoco.mj_contactForce(m, d, row, wrenches[index])
+        # Frame rows are the axes (normal first, from geom1 to geom2); the force
+        # in that frame is the one geom1 exerts on geom2. Negating the wrench
+        # negates the product exactly.
+        for index in foot_rows.ground_second:
+            np.negative(wrenches[index], out=wrenches[index])
+        frames = d.contact.frame
+        # The rows are in list order; often all of them, or a run of them: a slice, not a gather.
+        frames = frames[rows[0] : rows[-1] + 1] if rows[-1] - rows[0] == len(rows) - 1 else frames[rows]
+        world = (frames.reshape(-1, 3, 3).transpose(0, 2, 1) @ wrenches[:, :3, None])[..., 0]
+        if foot_rows.every_foot:
+            return world
+        forces = np.zeros((len(self.foot_geoms), 3))
+        if foot_rows.one_per_foot:
+            forces[foot_rows.feet] = world
+        else:
+            np.add.at(forces, foot_rows.feet, world)  # in row order
         return forces
 
-    def _ground_touches(self) -> tuple[np.ndarray, tuple[int, int] | None]:
-        """One pass over the current contacts with the ground: which feet
-        penetrate it, and the first other robot geom that does (a fall), as
-        (robot geom, ground geom)."""
-        d = self.data
-        touching = [False] * len(self.foot_geoms)
-        other = None
-        if d.ncon == 0:
-            return np.array(touching), other
-        # A handful of contacts: plain Python on lists beats NumPy's per-call
-        # overhead here (this runs every sim step).
-        contact = d.contact
-        ground, geom_foot = self.ground_geom_list, self.geom_foot_list
-        for (geom1, geom2), dist in zip(contact.geom.tolist(), contact.dist.tolist()):
-            ground_first = ground[geom1]
-            if ground_first == ground[geom2]:
-                continue
-            foot = geom_foot[geom2 if ground_first else geom1]
-            # Listed up to the geoms' margin away; touching means penetrating.
-            if dist > 0.0 or foot == -2:
-                continue
-            if foot == -1:
-                if other is None:
-                    other = (geom2, geom1) if ground_first else (geom1, geom2)
-            else:
-                touching[foot] = True
-        return np.array(touching), other
-
-    def _measure(self, tick: int, *, forces: np.ndarray | None = None) -> RobotState:
+    def _measure(self, tick: int, *, forces: np.ndarray | None = None, known_finite: bool = False) -> RobotState:
         """The state at ``tick``, with ``forces`` (n_feet, 3) [N] as the measured
-        ground forces; None: from the current solve (valid after ``mj_forward``)."""
-        d, robot = self.data, self.robot
+        ground forces; None: from the current solve (valid after ``mj_forward``).
+        ``known_finite``: ``mj_step1`` checked this ``qpos`` and ``qvel`` and did
+        not warn, so every value is finite (within ``mjMAXVAL``)."""
+        robot = self.robot
+        contacts = self._ground_contacts()
+        self._foot_rows = contacts.foot_rows  # the next solve's contact list
         if forces is None:
-            forces = self._ground_forces()
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
-        finite = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
+            forces = self._ground_forces(contacts.foot_rows)
+        self._last_forces = forces
+        qpos, qvel = self._qpos.copy(), self._qvel.copy()
+        finite = known_finite or bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
         if finite:
             q, v = robot.mujoco_to_pinocchio(qpos, qvel)
             momentum = pin.computeCentroidalMomentum(robot.pin_model, self.pin_data, q, v)
             centroidal = CentroidalState(self.pin_data.com[0], momentum.linear, momentum.angular)
         else:
-            centroidal = CentroidalState(np.zeros(3), np.zeros(3), np.zeros(3))
-        self._last_forces = forces
-        touching, other = self._ground_touches()
+            centroidal = self._not_measured
         # All contact frames at once; indexing copies (MuJoCo's arrays change with the next step).
-        rotation = d.xmat[self._contact_body_index].reshape(-1, 3, 3)
-        position = d.xpos[self._contact_body_index] + (rotation @ self._contact_offsets)[..., 0]
-        positions = dict(zip(robot.contact_names, position))
-        rotations = dict(zip(robot.contact_names, rotation))
+        rotations = self._xmat[self._contact_body_index]
+        position = self._xpos[self._contact_body_index]
+        if not self._offsets_zero:
+            position += (rotations.reshape(-1, 3, 3) @ self._contact_offsets)[..., 0]
+        names = robot.contact_names
         state = RobotState(
             tick=tick,
             time=tick * self.base_dt,
             mass=self._mass,
             centroidal=centroidal,
-            contact_positions=positions,
-            contact_rotations=rotations,
-            contacts_active=dict(zip(robot.contact_names, touching.tolist())),
+            contact_positions=dict(zip(names, position)),
+            contact_rotations=_ContactRotations(names, rotations),
+            contacts_active=dict(zip(names, contacts.touching)),
             qpos=qpos,
             qvel=qvel,
-            contact_forces=dict(zip(robot.contact_names, forces)),
+            contact_forces=dict(zip(names, forces)),
         )
         if not finite:
             cause = FallCause(state.time, "non_finite")
-        elif self.config.fall_on_contact and other is not None:
-            cause = FallCause(state.time, "contact", self._contact_pair_names(*other))
-        elif self._sunk(state):
+        elif self.config.fall_on_contact and contacts.other is not None:
+            cause = FallCause(state.time, "contact", self._contact_pair_names(*contacts.other))
+        elif self._sink_limit is not None and (
+            centroidal.com_position[2] - min(position[:, 2].tolist()) < self._sink_limit
+        ):  # the CoM has come down towards the feet (see fall_height_fraction)
             cause = FallCause(state.time, "sunk")
         else:
             return state
@@ -381,10 +495,3 @@ class MujocoSimulator(SimulationBackend):
     @staticmethod
     def _com_height_over_feet(state: RobotState) -> float:
         return float(state.centroidal.com_position[2] - min(p[2] for p in state.contact_positions.values()))
-
-    def _sunk(self, state: RobotState) -> bool:
-        """The CoM has come down towards the feet: a fall (see ``fall_height_fraction``)."""
-        if self._reset_height is None or self.config.fall_height_fraction <= 0.0:
-            return False
-        return self._com_height_over_feet(state) < self.config.fall_height_fraction * self._reset_height
-
