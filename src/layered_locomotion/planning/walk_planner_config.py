@@ -1,0 +1,69 @@
+"""Config of the straight-walk planner for biped robots (light)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, NonNegativeFloat, PositiveFloat, PositiveInt, model_validator
+
+from layered_locomotion.config.layer import BuildContext, LayerConfig
+
+
+class WalkPlannerConfig(LayerConfig):
+    """A straight walk of a two-footed robot from a forward speed command.
+
+    Step length is ``forward_speed (swing_duration + double_support_s)``: each
+    step puts the swinging foot that far ahead of the other one (the first
+    step half of a stride, the last one level with the other foot, so the
+    robot ends standing with its feet side by side). Footholds keep each
+    foot's lateral offset from the feet's midpoint at reset.
+
+    Attributes:
+        forward_speed: mean walking speed along the heading at reset [m/s].
+        swing_duration: single support, the time a foot is in the air [s].
+        double_support_s: both feet on the ground between steps [s].
+        steps: number of steps (the last brings the feet side by side).
+        first_swing: the foot that lifts first.
+        start_time: the robot stands until then [s].
+        shift_s: time over which the ZMP moves onto the first stance foot
+            before the first step and back between the feet after the last [s].
+        swing_apex: sole height above the ground at mid-swing [m].
+        zmp_inset: ZMP offset from the stance sole's centre towards the feet's
+            midline [m] (less sway, less margin inside the sole).
+        com_height: CoM height above the feet at reset [m]; ``None`` keeps the
+            measured one. Sets the pendulum's ω = √(g / height).
+        max_step_length: largest step length accepted [m].
+    """
+
+    kind: Literal["walk"] = "walk"
+    forward_speed: float = Field(0.2, ge=0.0)
+    swing_duration: PositiveFloat = 0.6
+    double_support_s: PositiveFloat = 0.2
+    steps: PositiveInt = 10
+    first_swing: Literal["left", "right"] = "right"
+    start_time: NonNegativeFloat = 1.0
+    shift_s: PositiveFloat = 0.6
+    swing_apex: PositiveFloat = 0.05
+    zmp_inset: NonNegativeFloat = 0.0
+    com_height: PositiveFloat | None = None
+    max_step_length: PositiveFloat = 0.4
+
+    @property
+    def step_length(self) -> float:
+        """Distance [m] a step puts the swinging foot ahead of the other one."""
+        return self.forward_speed * (self.swing_duration + self.double_support_s)
+
+    @model_validator(mode="after")
+    def _step_fits(self) -> "WalkPlannerConfig":
+        if self.step_length > self.max_step_length:
+            raise ValueError(
+                f"forward_speed {self.forward_speed} m/s over a step of swing_duration + double_support_s = "
+                f"{self.swing_duration + self.double_support_s} s makes {self.step_length:.3f} m steps, "
+                f"more than max_step_length = {self.max_step_length} m"
+            )
+        return self
+
+    def build(self, context: BuildContext):
+        from layered_locomotion.planning.walk_planner import WalkPlanner
+
+        return WalkPlanner(self, context)

@@ -1,0 +1,137 @@
+"""The straight-walk planner: footsteps, flat-foot swings, LIPM CoM reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from layered_locomotion.config.layer import BuildContext
+from layered_locomotion.config.robot import ContactSpec, FloatingMassRobot
+from layered_locomotion.config.scenario import ScenarioConfig
+from layered_locomotion.exceptions import ConfigError
+from layered_locomotion.messages import CentroidalState, RobotState
+from layered_locomotion.planning.lipm import LipmComTrajectory
+from layered_locomotion.planning.walk_planner_config import WalkPlannerConfig
+
+FEET = {"left_foot": np.array([0.0, 0.12, 0.0]), "right_foot": np.array([0.0, -0.12, 0.0])}
+
+
+def standing_state(*, yaw: float = 0.0) -> RobotState:
+    rotation = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0, 0, 1.0]])
+    qpos = np.zeros(7)
+    qpos[3], qpos[6] = math.cos(yaw / 2), math.sin(yaw / 2)
+    return RobotState(
+        tick=0,
+        time=0.0,
+        mass=30.0,
+        centroidal=CentroidalState(np.array([0.02, 0.0, 0.7]), np.zeros(3), np.zeros(3)),
+        contact_positions={n: rotation @ p for n, p in FEET.items()},
+        contact_rotations={n: rotation for n in FEET},
+        contacts_active={n: True for n in FEET},
+        qpos=qpos,
+        qvel=np.zeros(6),
+    )
+
+
+def build_planner(*, yaw: float = 0.0, **options):
+    context = BuildContext(robot=FloatingMassRobot(mass=30.0), scenario=ScenarioConfig(), base_dt=0.001,
+                           period_ticks=20, rng=np.random.default_rng(0))
+    planner = WalkPlannerConfig(**options).build(context)
+    planner.reset(initial_state=standing_state(yaw=yaw))
+    return planner
+
+
+def test_footsteps_alternate_and_advance_along_the_heading():
+    yaw = 0.3
+    planner = build_planner(yaw=yaw, forward_speed=0.25, swing_duration=0.5, double_support_s=0.3, steps=6)
+    steps = planner.pattern.steps
+    assert [s.contact for s in steps] == ["right_foot", "left_foot"] * 3
+    forward = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    length = 0.25 * 0.8
+    advances = [float(forward @ (s.end - standing_state(yaw=yaw).contact_positions[s.contact])) for s in steps]
+    np.testing.assert_allclose(advances, [length, 2 * length, 3 * length, 4 * length, 5 * length, 5 * length])
+    for before, after in zip(steps, steps[1:]):
+        assert after.lift_time == pytest.approx(before.touchdown_time + 0.3)  # double support between
+    # each step starts where the same foot landed before; the lateral offset is kept
+    last_end = {n: p for n, p in standing_state(yaw=yaw).contact_positions.items()}
+    for step in steps:
+        np.testing.assert_allclose(step.start, last_end[step.contact])
+        last_end[step.contact] = step.end
+    np.testing.assert_allclose(last_end["left_foot"] - last_end["right_foot"], 0.24 * np.array([-math.sin(yaw), math.cos(yaw), 0]),
+                               atol=1e-12)
+    # the contact plan: one foot in the air at a time, both down in double support
+    plan = planner.contact_plan
+    for t in np.arange(0.0, steps[-1].touchdown_time + 1.0, 0.01):
+        down = [plan.is_active(n, t) for n in FEET]
+        assert any(down)
+        assert all(down) == (not any(s.lift_time <= t < s.touchdown_time for s in steps))
+    assert planner.com_trajectory.heading_at(2.0) == pytest.approx(yaw)
+
+
+def test_swing_trajectories_are_continuous_and_flat_at_the_ends():
+    planner = build_planner(steps=4, swing_apex=0.06)
+    for step in planner.pattern.steps:
+        middle = 0.5 * (step.lift_time + step.touchdown_time)
+        swing = planner.swings_at(middle)[step.contact]
+        assert (swing.start_time, swing.end_time) == (step.lift_time, step.touchdown_time)
+        times = np.linspace(step.lift_time - 0.05, step.touchdown_time + 0.05, 4001)
+        dt = times[1] - times[0]
+        samples = [swing(t) for t in times]
+        position = np.array([s.position for s in samples])
+        velocity = np.array([s.velocity for s in samples])
+        acceleration = np.array([s.acceleration for s in samples])
+        np.testing.assert_allclose(np.gradient(position, dt, axis=0)[2:-2], velocity[2:-2], atol=1e-3)
+        np.testing.assert_allclose(np.gradient(velocity, dt, axis=0)[2:-2], acceleration[2:-2], atol=0.05)
+        assert np.max(np.abs(np.diff(position, axis=0))) < 1e-3  # no jump
+        assert np.max(np.abs(np.diff(velocity, axis=0))) < 5e-3  # C1
+        assert np.max(np.abs(np.diff(acceleration, axis=0))) < 0.2  # C2: no acceleration step
+        np.testing.assert_allclose(swing(step.lift_time).position, step.start, atol=1e-12)
+        np.testing.assert_allclose(swing(step.touchdown_time).position, step.end, atol=1e-12)
+        np.testing.assert_allclose(swing(step.touchdown_time).velocity, 0.0, atol=1e-12)
+        assert swing(middle).position[2] == pytest.approx(0.06)
+    # the planner hands each foot the swing it is in or makes next, and none after its last
+    last = planner.pattern.steps[-1]
+    assert set(planner.swings_at(0.0)) == set(FEET)
+    assert last.contact not in planner.swings_at(last.touchdown_time)
+
+
+def test_com_reference_is_a_consistent_pendulum_that_starts_and_ends_at_rest():
+    planner = build_planner(steps=5, forward_speed=0.2)
+    com = planner.com_trajectory
+    times = np.linspace(0.0, planner.pattern.steps[-1].touchdown_time + 3.0, 60001)
+    dt = times[1] - times[0]
+    reference = com.sample(times)
+    position, velocity, acceleration = reference.com_position, reference.com_velocity, reference.com_acceleration
+    np.testing.assert_allclose(np.gradient(position, dt, axis=0)[2:-2], velocity[2:-2], atol=1e-5)
+    np.testing.assert_allclose(np.gradient(velocity, dt, axis=0)[2:-2], acceleration[2:-2], atol=2e-3)
+    # pendulum dynamics through the ZMP: ẍ = ω² (x − p)
+    omega2 = 9.81 / 0.7
+    np.testing.assert_allclose(acceleration[:, :2], omega2 * (position[:, :2] - com.zmp(times)), atol=1e-9)
+    np.testing.assert_allclose(position[0], [0.02, 0.0, 0.7], atol=1e-12)
+    np.testing.assert_allclose(velocity[0], 0.0, atol=1e-12)
+    assert np.all(com.sample([-0.1]).com_velocity == 0.0)
+    np.testing.assert_allclose(velocity[-1], 0.0, atol=2e-3)
+    # it ends over the middle of the final feet, (steps - 1) step lengths ahead
+    assert position[-1, 0] == pytest.approx(4 * 0.16, abs=1e-3)
+    assert abs(position[-1, 1]) < 0.01
+    # it sways towards the stance foot in single support
+    first = planner.pattern.steps[0]  # the right foot swings: the CoM is towards the left
+    assert com.sample([0.5 * (first.lift_time + first.touchdown_time)]).com_position[0, 1] > 0.02
+
+
+def test_lipm_rejects_bad_waypoints():
+    with pytest.raises(Exception, match="increase"):
+        LipmComTrajectory(zmp_times=[0.0, 0.0], zmp_points=[[0, 0], [1, 0]], initial_com=np.zeros(3) + 0.7, height=0.7)
+
+
+def test_walk_planner_rejects_bad_input():
+    with pytest.raises(ValidationError, match="max_step_length"):
+        WalkPlannerConfig(forward_speed=1.0)
+    robot = FloatingMassRobot(contacts=[ContactSpec(name=n) for n in ("a", "b", "c")])
+    context = BuildContext(robot=robot, scenario=ScenarioConfig(), base_dt=0.001, period_ticks=20,
+                           rng=np.random.default_rng(0))
+    with pytest.raises(ConfigError, match="two feet"):
+        WalkPlannerConfig().build(context)
