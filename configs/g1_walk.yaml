@@ -1,0 +1,34 @@
+# Unitree G1 walks straight on flat ground: walk planner (footsteps, flat-foot
+# swings, LIPM CoM) -> stable MPC (4 corner forces per sole) -> whole-body QP -> MuJoCo.
+name: g1_walk
+robot: {kind: model, name: g1}
+schedule:
+  base_rate_hz: 1000
+  rates: {planner: 50, mpc: 50, wbc: 200, sim: 1000}
+  duration_s: 12
+planner:
+  kind: walk
+  forward_speed: 0.2
+  swing_duration: 0.5
+  double_support_s: 0.2
+  steps: 12
+  start_time: 1.0
+  swing_apex: 0.05
+  zmp_inset: 0.02      # ZMP 2 cm inside the sole centres: less sway
+mpc:
+  kind: stable
+  solver: sqp_rti
+  # x, y tracked firmly: with the humanoid defaults (1, 1, 2000) the CoM lags the
+  # pendulum's sway and falls inwards in the first single support.
+  weights: {force_tangential: 1.0, com: [10000.0, 10000.0, 100000.0]}
+  horizon_knots: 10
+  knot_dt: 0.05
+  contact_box_lower: [-0.05, -0.05, -0.02]
+  contact_box_upper: [0.05, 0.05, 0.02]
+wbc:
+  kind: whole_body_qp
+  tasks:
+    momentum: {linear_weight: 1.0}     # follow the MPC's CoM (posture and swing tasks pull it off)
+    swing_foot: {weight: 100.0}
+sim:
+  kind: mujoco
