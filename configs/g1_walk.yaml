@@ -27,6 +27,7 @@ mpc:
   contact_box_upper: [0.05, 0.05, 0.02]
 wbc:
   kind: whole_body_qp
+  contact_ramp_s: 0.05                 # soles load and unload over 50 ms (inside the double support)
   tasks:
     momentum: {linear_weight: 1.0}     # follow the MPC's CoM (posture and swing tasks pull it off)
     swing_foot: {weight: 100.0}

@@ -193,6 +193,15 @@ class WholeBodyQpConfig(LayerConfig):
         friction_scale: the pyramid uses ``friction_scale * μ`` (``1/√2`` makes
             the pyramid inscribed in the true cone).
         min_normal_force, max_normal_force: bounds on each corner's normal force [N].
+        contact_ramp_s: length of the normal-force ramps at touchdown and
+            lift-off [s]: during the first and the last ``contact_ramp_s`` of
+            a stance phase the contact's corners together carry at most
+            ``contact_ramp_force`` times the fraction of the ramp gone (0 at
+            the switch), so a contact's force changes by at most
+            ``contact_ramp_force · dt / contact_ramp_s`` over a WBC period
+            ``dt`` when it switches. A phase starting at t <= 0 (the robot
+            starts on it) has no touchdown ramp. 0: no ramps.
+        contact_ramp_force: the ramps' full force [N]; ``None``: the robot's weight.
         torque_limit_scale: fraction of the robot's torque limits the QP may use.
         joint_references: also send joint position/velocity references (the
             state predicted half a WBC period ahead with the QP accelerations) for
@@ -213,6 +222,8 @@ class WholeBodyQpConfig(LayerConfig):
     friction_scale: PositiveFloat = 0.7
     min_normal_force: NonNegativeFloat = 0.0
     max_normal_force: PositiveFloat = 2000.0
+    contact_ramp_s: NonNegativeFloat = 0.0
+    contact_ramp_force: PositiveFloat | None = None
     torque_limit_scale: PositiveFloat = 1.0
     joint_references: bool = True
     qp_solver: str = PROXSUITE

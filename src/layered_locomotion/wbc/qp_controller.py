@@ -7,7 +7,8 @@ world-frame force at every corner of every stance contact. Hard constraints:
 * stance contacts held: ``J v̇ + J̇ v = −Kd ẋ − Kp e`` (3 rows for a point foot,
   6 for a flat foot with several corners);
 * per corner: linearised friction pyramid ``|f_t| ≤ friction_scale μ f_n`` and
-  ``f_min ≤ f_n ≤ f_max`` (normal and tangents of the planned contact frame);
+  ``f_min ≤ f_n ≤ f_max`` (normal and tangents of the planned contact frame;
+  ``f_max`` ramps from and to 0 over ``contact_ramp_s`` at touchdown and lift-off);
 * torque limits on ``τ = M_j v̇ + h_j − Σ J_kᵀ[j] f_k``.
 
 Tasks (weighted least squares, :mod:`.qp_tasks`, the list set by
@@ -16,7 +17,8 @@ momentum rate towards the MPC's predicted CoM, velocity and angular momentum,
 base orientation (upright at the plan's heading, yaw rate and pitch —
 ``ComTrajectory.heading_at``, ``yaw_rate_at``, ``pitch_at`` — or at the
 initial heading when the trajectory plans none), swing-foot trajectories from
-the plan, nominal posture, regularisation.
+the plan (a flat foot also held at the orientation of the phase it lands in),
+nominal posture, regularisation.
 
 The QP solver (:mod:`.qp_backends`, ``wbc.qp_solver``): by default one
 persistent ``proxsuite.proxqp.dense.QP`` per stance set (its size depends on
@@ -52,7 +54,7 @@ from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import ModelRobot
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.wbc import WholeBodyController
-from layered_locomotion.messages import ContactPhase, MpcSolution, PlannerOutput, RobotState, WbcCommand
+from layered_locomotion.messages import GRAVITY, ContactPhase, MpcSolution, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.rotations import yaw_only, yaw_rotation
 from layered_locomotion.wbc.qp_backends import QpProblem, qp_backend
 from layered_locomotion.wbc.qp_config import WholeBodyQpConfig
@@ -165,6 +167,7 @@ class StanceQp:
         facet_lower = -2.0 * mu * config.max_normal_force - 1.0
         self.problem.in_lower[: 5 * corners] = np.tile([facet_lower] * 4 + [config.min_normal_force], corners)
         self.problem.in_upper[: 5 * corners] = np.tile([0.0] * 4 + [config.max_normal_force], corners)
+        self.normal_rows = 5 * np.arange(corners) + 4  # each corner's normal-force row
         self.cone = linearized_cone(mu)[:4]
         self.mpc_corner_rows: dict[tuple, np.ndarray | bool] = {}
         self.phases: tuple[ContactPhase, ...] | None = None
@@ -316,6 +319,8 @@ class WholeBodyQp(WholeBodyController):
         stance = tuple(n for n, phase in zip(names, phases) if phase is not None)
         qp = self._stance_qp(stance)
         frames_changed = qp.set_contact_frames(stance_phases)
+        if self.config.contact_ramp_s > 0.0:
+            self._ramp_normal_forces(qp, stance_phases, time)
         references = self._references(terms, plan, mpc, qp, tick=tick, time=time)
         for task in self.tasks:
             task.follow(references)
@@ -358,6 +363,37 @@ class WholeBodyQp(WholeBodyController):
             contacts_active=contacts_active,
         )
 
+    def ramp_fraction(self, phase: ContactPhase, time: float) -> float:
+        """How far [0, 1] into its touchdown ramp, or before its lift-off
+        ramp, the stance ``phase`` is at ``time`` [s] (1: no ramp binds)."""
+        ramp = self.config.contact_ramp_s
+        fraction = 1.0
+        if phase.start_time > 0.0:
+            fraction = min(fraction, (time - phase.start_time) / ramp)
+        if math.isfinite(phase.end_time):
+            fraction = min(fraction, (phase.end_time - time) / ramp)
+        return min(max(fraction, 0.0), 1.0)
+
+    def _ramp_normal_forces(self, qp: StanceQp, phases: tuple[ContactPhase, ...], time: float) -> None:
+        """Bounds of the corners' normal forces for this tick: the ramp's share
+        of ``contact_ramp_force`` while a contact is in a ramp, else
+        ``max_normal_force``."""
+        config = self.config
+        full = config.contact_ramp_force if config.contact_ramp_force is not None else -self.mass * GRAVITY[2]
+        upper = np.empty(qp.normal_rows.size)
+        start = 0
+        for phase, count in zip(phases, qp.layout.corner_counts):
+            fraction = self.ramp_fraction(phase, time)
+            upper[start : start + count] = config.max_normal_force if fraction >= 1.0 else fraction * full / count
+            start += count
+        if np.any(upper > qp.problem.in_upper[qp.normal_rows]):
+            # A warm-started ProxQP keeps the old duals of a bound that was
+            # active, finds them still optimal and does not move off the old
+            # bound: a rising bound starts the solve afresh.
+            qp.solver.forget()
+        qp.problem.in_upper[qp.normal_rows] = upper
+        qp.problem.in_lower[qp.normal_rows] = np.minimum(config.min_normal_force, upper)
+
     def _stance_qp(self, stance: tuple[str, ...]) -> StanceQp:
         qp = self._stance_qps.get(stance)
         if qp is None:
@@ -396,6 +432,13 @@ class WholeBodyQp(WholeBodyController):
             for name in self.robot.contact_names
             if name not in qp.layout.stance and name in trajectories
         }
+        # Flat feet swing at the orientation they land with (point feet have none).
+        contact_plan = plan.contact_plan
+        orientations = {
+            name: contact_plan.current_or_next_phase(name, time).rotation
+            for name in swing
+            if self.corner_counts[name] > 1
+        }
         return TaskReferences(
             time=time,
             layout=qp.layout,
@@ -408,6 +451,7 @@ class WholeBodyQp(WholeBodyController):
             base_orientation=base_orientation,
             base_angular_velocity=angular_velocity,
             swing=swing,
+            swing_orientations=orientations,
         )
 
     def _force_targets(self, mpc: MpcSolution, knot: int, qp: StanceQp) -> tuple[np.ndarray, np.ndarray]:

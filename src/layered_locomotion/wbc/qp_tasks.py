@@ -29,6 +29,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
+from types import MappingProxyType
 from typing import ClassVar, Mapping, NamedTuple
 
 import numpy as np
@@ -100,6 +101,8 @@ class TaskReferences(NamedTuple):
         base_orientation: base orientation target, (3, 3); base_angular_velocity:
             its angular velocity [rad/s], (3,).
         swing: swinging contact name -> its planned sample at ``time``.
+        swing_orientations: swinging flat contact (several corners) name ->
+            its sole's target orientation (3, 3), world (held at rest).
     """
 
     time: float
@@ -113,6 +116,7 @@ class TaskReferences(NamedTuple):
     base_orientation: np.ndarray
     base_angular_velocity: np.ndarray
     swing: Mapping[str, SwingSample]
+    swing_orientations: Mapping[str, np.ndarray] = MappingProxyType({})
 
 
 class Task(ABC):
@@ -385,26 +389,39 @@ class BaseOrientationTask(AccelerationTask):
 
 class SwingFootTask(AccelerationTask):
     """Linear acceleration of the swinging contacts towards their trajectories:
-    ``p̈* + Kp (p* − p) + Kd (ṗ* − ṗ)``."""
+    ``p̈* + Kp (p* − p) + Kd (ṗ* − ṗ)``; for a flat foot with a target
+    orientation ``R*``, also its angular acceleration (world) towards
+    ``Kp log(R* Rᵀ) − Kd ω`` (the sole is carried level, at its landing yaw)."""
 
     name = "swing_foot"
 
     def __init__(self, *, weight: float, kp: float, kd: float) -> None:
         super().__init__(weight=weight, kp=kp, kd=kd)
         self._targets: Mapping[str, SwingSample] = {}
+        self._orientations: Mapping[str, np.ndarray] = {}
 
     @property
     def targets(self) -> Mapping[str, SwingSample]:
         """Contact name -> its target sample."""
         return self._targets
 
-    def set_target(self, *, targets: Mapping[str, SwingSample]) -> None:
+    @property
+    def orientations(self) -> Mapping[str, np.ndarray]:
+        """Contact name -> its target sole orientation (3, 3)."""
+        return self._orientations
+
+    def set_target(
+        self, *, targets: Mapping[str, SwingSample], orientations: Mapping[str, np.ndarray] = MappingProxyType({})
+    ) -> None:
         """Contact name -> position [m], velocity [m/s], acceleration [m/s²]
-        (world) of each swinging contact with a target."""
+        (world) of each swinging contact with a target; ``orientations``:
+        contact name -> target orientation (3, 3) of those also held at an
+        orientation (flat feet)."""
         self._targets = targets
+        self._orientations = orientations
 
     def follow(self, references: TaskReferences) -> None:
-        self.set_target(targets=references.swing)
+        self.set_target(targets=references.swing, orientations=references.swing_orientations)
 
     def objective(self, terms, layout):
         if not self._targets:  # all feet in stance: the common case, kept cheap
@@ -419,7 +436,22 @@ class SwingFootTask(AccelerationTask):
             feedforward=samples[:, 2],
         )
         a = terms.contact_jacobians[ids, :3].reshape(-1, layout.nv)
-        return self._objective(a, (desired - terms.contact_drifts[ids, :3]).ravel(), slice(0, layout.nv))
+        b = (desired - terms.contact_drifts[ids, :3]).ravel()
+        if self._orientations:
+            a_angular, b_angular = self._orientation_rows(terms)
+            a, b = np.concatenate([a, a_angular]), np.concatenate([b, b_angular])
+        return self._objective(a, b, slice(0, layout.nv))
+
+    def _orientation_rows(self, terms: RobotTerms) -> tuple[np.ndarray, np.ndarray]:
+        """Angular rows ``J_ω v̇ = Kp log(R* Rᵀ) − Kd ω − J̇_ω v`` of the oriented feet."""
+        index = terms.contact_index
+        ids = [index[name] for name in self._orientations]
+        errors = np.array(
+            [pin.log3(target @ terms.contact_rotations[i].T) for i, target in zip(ids, self._orientations.values())]
+        )
+        desired = self.pd_acceleration(errors, -terms.contact_velocities[ids, 3:])
+        a = terms.contact_jacobians[ids, 3:].reshape(-1, terms.v.size)
+        return a, (desired - terms.contact_drifts[ids, 3:]).ravel()
 
 
 class PostureTask(FixedHessianTask):
