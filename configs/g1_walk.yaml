@@ -1,5 +1,9 @@
-# Unitree G1 walks straight on flat ground: walk planner (footsteps, flat-foot
-# swings, LIPM CoM) -> stable MPC (4 corner forces per sole) -> whole-body QP -> MuJoCo.
+# Unitree G1 walks 12 steps straight ahead on flat ground at 0.2 m/s carrying a
+# 3 kg box at its hands (unknown to the controllers), pushed sideways with 80 N
+# for 0.1 s at t = 4.3 s: walk planner (footsteps, flat-foot swings, LIPM CoM)
+# -> stable MPC (4 corner forces per sole) -> whole-body QP -> MuJoCo.
+#
+#   layered-locomotion run configs/g1_walk.yaml --out runs/g1_walk
 name: g1_walk
 robot: {kind: model, name: g1}
 schedule:
@@ -33,3 +37,8 @@ wbc:
     swing_foot: {weight: 100.0}
 sim:
   kind: mujoco
+scenario:
+  # The box between the hands (0.2 m ahead of the torso, at the palms' height).
+  payload: {mass: 3.0, body: torso_link, offset: [0.2, 0.0, -0.066], size: 0.1}
+  pushes:
+    - {force: [0.0, 80.0, 0.0], start_s: 4.3, duration_s: 0.1, body: pelvis}
