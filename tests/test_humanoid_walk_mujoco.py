@@ -33,6 +33,11 @@ def test_three_second_g1_walk_stays_up_and_completes_its_steps():
         assert log[f"active/{step.contact}"][after]  # on the ground ...
         landed = log[f"contact/{step.contact}"][after]
         assert np.linalg.norm(landed[:2] - step.end[:2]) < 0.03  # ... where it was planned
+    walking = result.summary()["walking"]
+    assert walking["steps_completed"] == 3
+    assert walking["foothold_error_max_m"] < 0.03
+    assert 0.0 < walking["angular_momentum_per_mass_max"] < 0.3
+    assert 0.0 < walking["com_error_max_m"] < 0.05
     # the CoM went forward with the feet, and stayed at its height
     assert log["com"][-1, 0] - log["com"][0, 0] > 0.5 * config.planner.step_length * 2
     assert np.max(np.abs(log["com"][:, 2] - log["com"][0, 2])) < 0.03

@@ -135,3 +135,26 @@ def test_walk_planner_rejects_bad_input():
                            rng=np.random.default_rng(0))
     with pytest.raises(ConfigError, match="two feet"):
         WalkPlannerConfig().build(context)
+
+
+def test_walking_summary_counts_the_steps_made_and_their_foothold_errors():
+    planner = build_planner(steps=3)
+    steps = planner.pattern.steps
+    time = np.arange(0.0, steps[-1].touchdown_time + 0.05, 0.001)  # the last step's foot has not settled
+    n = time.size
+    log = {"time": time, "com": np.zeros((n, 3)), "com_reference": np.zeros((n, 3)), "angular_momentum": np.zeros((n, 3))}
+    log["com"][100, 1] = 0.04
+    log["angular_momentum"][200] = [0.0, 3.0, 4.0]  # 5 kg m²/s on 30 kg
+    for name, start in FEET.items():
+        log[f"contact/{name}"] = np.tile(start, (n, 1))
+        log[f"active/{name}"] = np.ones(n, dtype=bool)
+    first, second = steps[0], steps[1]
+    after = time >= first.touchdown_time
+    log[f"contact/{first.contact}"][after] = first.end + np.array([0.03, 0.04, 0.0])  # 5 cm off
+    log[f"active/{second.contact}"][:] = False  # never comes down
+    summary = planner.run_summary(log)["walking"]
+    assert summary["steps_completed"] == 1
+    assert summary["foothold_error_max_m"] == pytest.approx(0.05)
+    assert summary["foothold_error_mean_m"] == pytest.approx(0.05)
+    assert summary["angular_momentum_per_mass_max"] == pytest.approx(5.0 / 30.0)
+    assert summary["com_error_max_m"] == pytest.approx(0.04)

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
 
 from layered_locomotion.messages import PlannerOutput, RobotState
 
@@ -20,6 +24,12 @@ class TrajectoryPlanner(ABC):
 
     def reset(self, *, initial_state: RobotState) -> None:
         """Prepare for a new run starting from ``initial_state``."""
+
+    def run_summary(self, log: Mapping[str, np.ndarray]) -> dict[str, Any]:
+        """Entries this planner adds to a run's summary (``summary.json``),
+        computed from the recorded time series ``log`` (name -> array, first
+        axis time); none by default."""
+        return {}
 
     @abstractmethod
     def step(self, state: RobotState, *, tick: int, time: float) -> PlannerOutput:

@@ -13,6 +13,7 @@ from layered_locomotion.interfaces.planner import TrajectoryPlanner
 from layered_locomotion.messages import PlannerOutput, RobotState
 from layered_locomotion.planning.gait_planner import base_heading
 from layered_locomotion.planning.lipm import LipmComTrajectory
+from layered_locomotion.planning.walk_metrics import walking_summary
 from layered_locomotion.planning.walk_pattern import WalkPattern, straight_walk
 from layered_locomotion.planning.walk_planner_config import WalkPlannerConfig
 
@@ -41,6 +42,7 @@ class WalkPlanner(TrajectoryPlanner):
 
     def reset(self, *, initial_state: RobotState) -> None:
         config = self.config
+        self._mass = float(initial_state.mass)
         feet = {n: np.array(initial_state.contact_positions[n], float) for n in self.corners}
         com = np.array(initial_state.centroidal.com_position, float)
         feet_height = float(np.mean([p[2] for p in feet.values()]))
@@ -81,6 +83,13 @@ class WalkPlanner(TrajectoryPlanner):
             if index < len(own):
                 swings[name] = own[index]
         return swings
+
+    def run_summary(self, log) -> dict:
+        """``walking``: :class:`~layered_locomotion.planning.walk_metrics.WalkingSummary`
+        of the run (empty before a reset)."""
+        if self.pattern is None:
+            return {}
+        return {"walking": walking_summary(log, self.pattern.steps, mass=self._mass).as_dict()}
 
     def step(self, state: RobotState, *, tick: int, time: float) -> PlannerOutput:
         if self._output is None:

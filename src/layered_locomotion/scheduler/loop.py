@@ -92,6 +92,8 @@ class RunResult:
             stability quantities (:mod:`~layered_locomotion.scheduler.mpc_solves`).
         fall_cause: what the simulator said made the first fall (``None``: no
             fall, or a simulator that does not say).
+        planner_summary: the planner's entries of the summary
+            (``TrajectoryPlanner.run_summary``, e.g. ``walking``).
     """
 
     success: bool
@@ -110,6 +112,7 @@ class RunResult:
     held_measurements: dict[str, int] = field(default_factory=dict)
     sim_warnings: dict[str, int] = field(default_factory=dict)
     fall_cause: FallCause | None = None
+    planner_summary: dict[str, Any] = field(default_factory=dict)
 
     @property
     def real_time_factor(self) -> float:
@@ -141,6 +144,7 @@ class RunResult:
             "sim_warnings": dict(self.sim_warnings),
             "median_solve_ms": self.median_solve_ms(),
             "mpc_constraints": constraint_summary(self.mpc_solves),
+            **self.planner_summary,
         }
 
 
@@ -391,6 +395,11 @@ class Stack:
                 error = error or failure_report(failure)
         sim_warnings = dict(self.sim.warning_counts())
         fallbacks["wbc"] += self.wbc.fallback_count  # failures the controller handled itself
+        log = recorder.arrays()
+        try:
+            planner_summary = self.planner.run_summary(log)
+        except Exception as failure:  # a bug in the planner's summary: reported like a layer's
+            planner_summary, error = {}, error or failure_report(failure)
         completed = error is None and not (fell and stop_on_fall) and tick == n_ticks
         return RunResult(
             success=completed and not fell,
@@ -403,12 +412,13 @@ class Stack:
             call_counts=counts,
             fallbacks=fallbacks,
             solve_times_s=solve_times,
-            log=recorder.arrays(),
+            log=log,
             mpc_solves=mpc_solves.arrays(),
             injected_failures=injected,
             held_measurements=held,
             sim_warnings=sim_warnings,
             fall_cause=fall_cause,
+            planner_summary=planner_summary,
         )
 
     def _mpc_worker(self) -> LayerWorker:
