@@ -97,3 +97,41 @@ def test_swinging_sole_is_held_at_its_landing_orientation():
     # the QP's solution turns the sole that way
     yaw_acceleration = (terms.contact_jacobians[index, 3:] @ wbc.last_accelerations + terms.contact_drifts[index, 3:])[2]
     assert yaw_acceleration > 0.0
+
+
+def test_torso_frame_terms_match_finite_differences():
+    import pinocchio as pin
+
+    stand = moving_stand("g1", tasks={"torso_orientation": {"frame": "torso_link"}})
+    wbc = stand.wbc
+    builder, model = wbc.terms_builder, wbc.terms_builder.model
+    rng = np.random.default_rng(1)
+    q0, _ = wbc.robot.mujoco_to_pinocchio(stand.state.qpos, stand.state.qvel)
+    q0 = pin.integrate(model, q0, rng.normal(scale=0.1, size=model.nv))
+    v, a = rng.normal(scale=0.5, size=model.nv), rng.normal(scale=2.0, size=model.nv)
+    step = 1e-6
+
+    def torso(t):
+        q = pin.integrate(model, q0, v * t + 0.5 * a * t * t)
+        frame = builder.compute(q, v + a * t).oriented_frames["torso_link"]
+        return frame.rotation.copy(), frame.velocity.copy()
+
+    (r_minus, w_minus), (r_plus, w_plus) = torso(-step), torso(step)
+    terms = builder.compute(q0, v).oriented_frames["torso_link"]
+    np.testing.assert_allclose(pin.log3(r_plus @ r_minus.T) / (2 * step), terms.velocity, atol=1e-6)
+    np.testing.assert_allclose((w_plus - w_minus) / (2 * step), terms.jacobian @ a + terms.drift, atol=1e-4)
+    # the task asks the frame's angular acceleration towards its target: Kp log(R* Rᵀ) + Kd (ω* − ω)
+    task = wbc.task("torso_orientation")
+    full = builder.compute(q0, v)
+    frame = full.oriented_frames["torso_link"]
+    task.set_target(orientation=yaw_rotation(0.1) @ frame.rotation, angular_velocity=frame.velocity + [0.0, 0.2, 0.0])
+    objective = task.objective(full, wbc._stance_qp(()).layout)
+    np.testing.assert_allclose(objective.a, frame.jacobian)
+    np.testing.assert_allclose(objective.b + frame.drift, [0.0, task.kd * 0.2, task.kp * 0.1], atol=1e-9)
+
+
+def test_torso_task_on_a_missing_frame_is_a_config_error():
+    from layered_locomotion.exceptions import ConfigError
+
+    with pytest.raises(ConfigError, match="no frames"):
+        moving_stand("g1", tasks={"torso_orientation": {"frame": "no_such_link"}})

@@ -112,6 +112,26 @@ class BaseOrientationTaskConfig(PdTaskConfig):
     kd: NonNegativeFloat = 20.0
 
 
+class TorsoOrientationTaskConfig(TaskConfig):
+    """A body frame (a humanoid's torso) upright at the plan's heading, yaw
+    rate and pitch, like the base (``weight`` [s⁴/rad²]).
+
+    Attributes:
+        frame: the robot's (Pinocchio) frame name, e.g. ``torso_link`` (G1), ``chest`` (ergoCub).
+        weight, kp [1/s²], kd [1/s]: as the base orientation's.
+    """
+
+    frame: str
+    weight: NonNegativeFloat = 10.0
+    kp: NonNegativeFloat = 100.0
+    kd: NonNegativeFloat = 20.0
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc.qp_tasks import FrameOrientationTask
+
+        return FrameOrientationTask(frame=self.frame, weight=self.weight, kp=self.kp, kd=self.kd)
+
+
 class SwingFootTaskConfig(PdTaskConfig):
     """Swinging feet along the plan's swing trajectories (``weight`` [s⁴/m²])."""
 
@@ -158,6 +178,7 @@ class WbcTasks(StrictModel):
     contact_force: ContactForceTaskConfig | None = Field(default_factory=ContactForceTaskConfig)
     momentum: MomentumTaskConfig | None = Field(default_factory=MomentumTaskConfig)
     base_orientation: BaseOrientationTaskConfig | None = Field(default_factory=BaseOrientationTaskConfig)
+    torso_orientation: TorsoOrientationTaskConfig | None = None
     swing_foot: SwingFootTaskConfig | None = Field(default_factory=SwingFootTaskConfig)
     posture: PostureTaskConfig | None = Field(default_factory=PostureTaskConfig)
     regularization: RegularizationTaskConfig = Field(default_factory=RegularizationTaskConfig)

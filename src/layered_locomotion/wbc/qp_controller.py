@@ -16,7 +16,8 @@ Tasks (weighted least squares, :mod:`.qp_tasks`, the list set by
 momentum rate towards the MPC's predicted CoM, velocity and angular momentum,
 base orientation (upright at the plan's heading, yaw rate and pitch —
 ``ComTrajectory.heading_at``, ``yaw_rate_at``, ``pitch_at`` — or at the
-initial heading when the trajectory plans none), swing-foot trajectories from
+initial heading when the trajectory plans none), optionally a torso frame at
+the same orientation, swing-foot trajectories from
 the plan (a flat foot also held at the orientation of the phase it lands in),
 nominal posture, regularisation.
 
@@ -52,7 +53,7 @@ import pinocchio as pin
 from layered_locomotion.centroidal.friction import linearized_cone
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import ModelRobot
-from layered_locomotion.exceptions import ConfigError
+from layered_locomotion.exceptions import ConfigError, ModelError
 from layered_locomotion.interfaces.wbc import WholeBodyController
 from layered_locomotion.messages import GRAVITY, ContactPhase, MpcSolution, PlannerOutput, RobotState, WbcCommand
 from layered_locomotion.rotations import yaw_only, yaw_rotation
@@ -62,6 +63,7 @@ from layered_locomotion.wbc.qp_model import RobotTerms, RobotTermsBuilder
 from layered_locomotion.wbc.qp_tasks import (
     AccelerationTask,
     FixedHessianTask,
+    FrameOrientationTask,
     Task,
     TaskReferences,
     VariableLayout,
@@ -253,7 +255,6 @@ class WholeBodyQp(WholeBodyController):
         limits = robot.torque_limits * config.torque_limit_scale
         self.torque_limits = np.where(np.isfinite(limits), limits, _UNLIMITED_TORQUE)
         self._lowest_torques = -self.torque_limits
-        self.terms_builder = RobotTermsBuilder(robot)
         nominal_qpos = robot.nominal_configuration()
         self.nominal_joint_positions = nominal_qpos[7:].copy()  # MuJoCo convention, for the fallback
         nominal_q, _ = robot.mujoco_to_pinocchio(nominal_qpos, np.zeros(robot.nv))
@@ -263,6 +264,11 @@ class WholeBodyQp(WholeBodyController):
             task_config.build(mass=self.mass, nominal_joint_positions=nominal_q[7:])
             for task_config in config.tasks.enabled().values()
         )
+        frames = tuple(t.frame for t in self.tasks if isinstance(t, FrameOrientationTask))
+        try:
+            self.terms_builder = RobotTermsBuilder(robot, orientation_frames=frames)
+        except ModelError as error:
+            raise ConfigError(str(error), path="wbc.tasks") from None
         self.acceleration_tasks = [t for t in self.tasks if isinstance(t, AccelerationTask)]
         self.fixed_tasks = [t for t in self.tasks if isinstance(t, FixedHessianTask)]
         self.fallback_count = 0

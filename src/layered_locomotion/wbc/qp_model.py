@@ -10,11 +10,12 @@ demand (:meth:`RobotTermsBuilder.gravity_torque`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
+from layered_locomotion.exceptions import ModelError
 from layered_locomotion.robots import RobotModel
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -43,6 +44,22 @@ class ContactTerms:
 
 
 @dataclass
+class FrameOrientation:
+    """A body frame's orientation terms (world axes, Pinocchio ``v``).
+
+    Attributes:
+        rotation: (3, 3). jacobian: (3, nv) angular rows (LOCAL_WORLD_ALIGNED).
+        drift: (3,) angular acceleration at ``v̇ = 0`` [rad/s²].
+        velocity: (3,) angular velocity [rad/s].
+    """
+
+    rotation: np.ndarray
+    jacobian: np.ndarray
+    drift: np.ndarray
+    velocity: np.ndarray
+
+
+@dataclass
 class RobotTerms:
     """Dynamics, centroidal and kinematic terms at ``(q, v)``.
 
@@ -62,6 +79,8 @@ class RobotTerms:
         corner_jacobians: (3 n_corners, nv) linear Jacobians of all corner points.
         contact_index: contact name -> ``i``; corner_rows: contact name -> its
             rows of ``corner_jacobians``.
+        oriented_frames: frame name -> :class:`FrameOrientation` of each
+            frame the builder was asked for (``orientation_frames``).
     """
 
     q: np.ndarray
@@ -84,6 +103,7 @@ class RobotTerms:
     corner_jacobians: np.ndarray
     contact_index: dict[str, int]
     corner_rows: dict[str, slice]
+    oriented_frames: dict[str, "FrameOrientation"] = field(default_factory=dict)
 
     def contact(self, name: str) -> ContactTerms:
         """The terms of one contact (views, no copy)."""
@@ -106,9 +126,15 @@ class RobotTermsBuilder:
     them): they are valid until the next :meth:`compute`, which overwrites them.
     """
 
-    def __init__(self, robot: RobotModel) -> None:
+    def __init__(self, robot: RobotModel, *, orientation_frames: tuple[str, ...] = ()) -> None:
+        """``orientation_frames``: names of Pinocchio frames whose
+        :class:`FrameOrientation` each :meth:`compute` adds."""
         self.robot = robot
         self.model = robot.pin_model
+        unknown = [name for name in orientation_frames if not self.model.existFrame(name)]
+        if unknown:
+            raise ModelError(f"robot {robot.name!r} has no frames {unknown}")
+        self.oriented_frames = {name: self.model.getFrameId(name) for name in orientation_frames}
         self.data = self.model.createData()
         self.zero_acceleration = np.zeros(self.model.nv)
         self.frames = tuple(robot.contact_frame_ids)
@@ -192,7 +218,21 @@ class RobotTermsBuilder:
             corner_jacobians=self._corner_jacobians(),
             contact_index=self.contact_index,
             corner_rows=self.corner_rows,
+            oriented_frames=self._frame_orientations(v),
         )
+
+    def _frame_orientations(self, v: np.ndarray) -> dict[str, FrameOrientation]:
+        """The asked frames' orientation terms (after the kinematics of :meth:`compute`)."""
+        model, data, terms = self.model, self.data, {}
+        for name, frame in self.oriented_frames.items():
+            jacobian = pin.getFrameJacobian(model, data, frame, LWA)[3:].copy()
+            terms[name] = FrameOrientation(
+                rotation=data.oMf[frame].rotation.copy(),
+                jacobian=jacobian,
+                drift=pin.getFrameClassicalAcceleration(model, data, frame, LWA).angular.copy(),
+                velocity=jacobian @ v,
+            )
+        return terms
 
     def gravity_torque(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity ``g(q)`` (nv,) (the fallback's first command)."""

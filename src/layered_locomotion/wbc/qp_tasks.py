@@ -387,6 +387,43 @@ class BaseOrientationTask(AccelerationTask):
         return self._objective(terms.base_angular_jacobian, desired - terms.base_angular_drift, slice(0, layout.nv))
 
 
+class FrameOrientationTask(AccelerationTask):
+    """A body frame's angular acceleration (world) towards
+    ``Kp log(R* Rᵀ) + Kd (ω* − ω)``, with the base orientation's target
+    ``R*``, ``ω*`` [rad/s]: e.g. a humanoid's torso kept upright at the
+    plan's heading whatever its waist joints do.
+
+    Args:
+        frame: Pinocchio frame name (its terms: ``RobotTerms.oriented_frames``).
+    """
+
+    name = "torso_orientation"
+
+    def __init__(self, *, frame: str, weight: float, kp: float, kd: float) -> None:
+        super().__init__(weight=weight, kp=kp, kd=kd)
+        self.frame = frame
+        self._orientation = np.eye(3)
+        self._angular_velocity = np.zeros(3)
+
+    @property
+    def orientation(self) -> np.ndarray:
+        """Target orientation ``R*``, (3, 3)."""
+        return self._orientation
+
+    def set_target(self, *, orientation: np.ndarray, angular_velocity: np.ndarray) -> None:
+        """``orientation`` (3, 3) and ``angular_velocity`` [rad/s] (3,), world axes."""
+        self._orientation, self._angular_velocity = orientation, angular_velocity
+
+    def follow(self, references: TaskReferences) -> None:
+        self.set_target(orientation=references.base_orientation, angular_velocity=references.base_angular_velocity)
+
+    def objective(self, terms, layout):
+        frame = terms.oriented_frames[self.frame]
+        error = pin.log3(self._orientation @ frame.rotation.T)
+        desired = self.pd_acceleration(error, self._angular_velocity - frame.velocity)
+        return self._objective(frame.jacobian, desired - frame.drift, slice(0, layout.nv))
+
+
 class SwingFootTask(AccelerationTask):
     """Linear acceleration of the swinging contacts towards their trajectories:
     ``p̈* + Kp (p* − p) + Kd (ṗ* − ṗ)``; for a flat foot with a target
