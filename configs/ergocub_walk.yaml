@@ -3,14 +3,14 @@
 # carrying a 6 kg box in front of its chest (unknown to the controllers), pushed
 # sideways with 100 N for 0.1 s at t = 4.3 s: walk planner -> stable MPC (4
 # corner forces per sole) -> whole-body QP -> MuJoCo. The settings are G1's
-# (configs/g1_walk.yaml).
+# (configs/g1_walk.yaml) but the MPC's rate.
 #
 #   layered-locomotion run configs/ergocub_walk.yaml --out runs/ergocub_walk
 name: ergocub_walk
 robot: {kind: model, name: ergocub}
 schedule:
   base_rate_hz: 1000
-  rates: {planner: 50, mpc: 50, wbc: 200, sim: 1000}
+  rates: {planner: 50, mpc: 50, wbc: 200, sim: 1000}   # at 20 Hz: max ‖h_ang‖/m 0.23, CoM error 3.5 cm
   duration_s: 12
 planner:
   kind: walk

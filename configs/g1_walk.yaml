@@ -8,7 +8,7 @@ name: g1_walk
 robot: {kind: model, name: g1}
 schedule:
   base_rate_hz: 1000
-  rates: {planner: 50, mpc: 50, wbc: 200, sim: 1000}
+  rates: {planner: 50, mpc: 20, wbc: 200, sim: 1000}   # MPC at the paper's 20 Hz
   duration_s: 12
 planner:
   kind: walk
