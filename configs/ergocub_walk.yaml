@@ -21,6 +21,7 @@ planner:
   start_time: 1.0
   swing_apex: 0.05
   zmp_inset: 0.02      # ZMP 2 cm inside the sole centres: less sway
+  step_adjustment: true   # after a push, move the next footsteps where the pendulum goes
 mpc:
   kind: stable
   solver: sqp_rti

@@ -158,3 +158,60 @@ def test_walking_summary_counts_the_steps_made_and_their_foothold_errors():
     assert summary["foothold_error_mean_m"] == pytest.approx(0.05)
     assert summary["angular_momentum_per_mass_max"] == pytest.approx(5.0 / 30.0)
     assert summary["com_error_max_m"] == pytest.approx(0.04)
+
+
+def test_step_adjustment_moves_the_swinging_foot_where_the_pendulum_goes():
+    planner = build_planner(steps=4, step_adjustment=True, max_adjustment=0.5)
+    steps_before = planner.pattern.steps
+    first = steps_before[0]  # the right foot swings
+    time = first.lift_time + 0.1
+    reference = planner.com_trajectory
+    position, velocity, _ = reference.horizontal([time])
+    omega = reference.omega
+    pushed = np.array([0.0, -0.15])  # [m/s] sideways, away from the stance foot
+    state = standing_state()
+    com = np.array([position[0, 0], position[0, 1], 0.7])
+    state = RobotState(
+        tick=0, time=time, mass=30.0,
+        centroidal=CentroidalState(com, 30.0 * np.array([*(velocity[0] + pushed), 0.0]), np.zeros(3)),
+        contact_positions=state.contact_positions, contact_rotations=state.contact_rotations,
+        contacts_active=state.contacts_active,
+    )
+    before = planner.swings_at(time)["right_foot"].sample(time)
+    output = planner.step(state, tick=int(time * 1000), time=time)
+    expected = pushed / omega * math.exp(omega * (first.touchdown_time - time))
+    moved = planner.pattern.steps
+    assert planner.adjustments == 1
+    for old, new in zip(steps_before, moved):
+        np.testing.assert_allclose(new.end[:2] - old.end[:2], expected, atol=1e-9)  # this step and all later ones
+        np.testing.assert_allclose(new.end[2], old.end[2])
+    # the swing continues from where it was and lands on the moved footstep
+    swing = output.swing_trajectories["right_foot"]
+    np.testing.assert_allclose(swing.sample(time).position, before.position + 0.0, atol=np.abs(expected).max())
+    np.testing.assert_allclose(swing.sample(first.touchdown_time).position, moved[0].end, atol=1e-12)
+    np.testing.assert_allclose(swing.sample(first.touchdown_time).velocity, 0.0, atol=1e-12)
+    assert output.contact_plan.active_phase("right_foot", first.touchdown_time).position[1] == pytest.approx(moved[0].end[1])
+    # the CoM reference restarts from the measured CoM and velocity
+    replanned = output.com_trajectory.sample([time])
+    np.testing.assert_allclose(replanned.com_position[0, :2], com[:2], atol=1e-12)
+    np.testing.assert_allclose(replanned.com_velocity[0, :2], velocity[0] + pushed, atol=1e-9)
+    # a step moves once
+    planner.step(state, tick=int(time * 1000) + 20, time=time + 0.02)
+    assert planner.adjustments == 1
+
+
+def test_step_adjustment_keeps_the_feet_apart():
+    planner = build_planner(steps=4, step_adjustment=True, min_step_width=0.2)
+    first = planner.pattern.steps[0]  # the right foot swings, the left stands at y = 0.12
+    time = first.lift_time + 0.1
+    position, velocity, _ = planner.com_trajectory.horizontal([time])
+    state = standing_state()
+    state = RobotState(
+        tick=0, time=time, mass=30.0,
+        centroidal=CentroidalState(np.array([*position[0], 0.7]), 30.0 * np.array([*(velocity[0] + [0.0, 0.5]), 0.0]),
+                                   np.zeros(3)),
+        contact_positions=state.contact_positions, contact_rotations=state.contact_rotations,
+        contacts_active=state.contacts_active,
+    )
+    planner.step(state, tick=int(time * 1000), time=time)
+    assert planner.pattern.steps[0].end[1] == pytest.approx(0.12 - 0.2)

@@ -25,14 +25,17 @@ class LipmComTrajectory(ComTrajectory):
 
     Position, velocity and acceleration are continuous, and the acceleration
     is exactly ``ω² (x − p)``: the contact forces that make this CoM motion
-    pass through the ZMP. The ZMP of the first waypoint is moved (by less
-    than a millimetre when the robot stands still a second first) so that
-    the CoM starts at rest at ``initial_com``.
+    pass through the ZMP. The ZMP of the first waypoint is moved (by under
+    2 mm when the robot stands still a second first) so that the CoM starts
+    at ``initial_com`` with ``initial_velocity``.
 
     Args:
         zmp_times: waypoint times [s], increasing, shape (n,), n >= 2.
         zmp_points: ZMP waypoints [m], shape (n, 2), world frame.
         initial_com: CoM at ``zmp_times[0]`` [m], shape (3,) (its z is the height used).
+        initial_velocity: horizontal CoM velocity there [m/s], (2,) (or (3,),
+            z ignored); ``None``: at rest. The first ZMP point is moved to
+            give it.
         height: pendulum height [m] (CoM above the ZMP's ground).
         heading: base heading the plan asks for [rad], or ``None``.
     """
@@ -45,6 +48,7 @@ class LipmComTrajectory(ComTrajectory):
         initial_com: np.ndarray,
         height: float,
         heading: float | None = None,
+        initial_velocity: np.ndarray | None = None,
     ) -> None:
         times = np.asarray(zmp_times, dtype=float)
         points = np.array(zmp_points, dtype=float)
@@ -61,12 +65,13 @@ class LipmComTrajectory(ComTrajectory):
         self.initial_com = np.asarray(initial_com, dtype=float).copy()
         self._heading = heading
         start = self.initial_com[:2]
-        # ẋ(0) is affine in the first ZMP point: two evaluations give the one at rest.
-        rest = self._initial_velocity(points, start)
+        self.initial_velocity = np.zeros(2) if initial_velocity is None else np.asarray(initial_velocity, float)[:2].copy()
+        # ẋ(0) is affine in the first ZMP point: two evaluations give the one that makes it the initial velocity.
+        velocity = self._initial_velocity(points, start)
         points_moved = points.copy()
         points_moved[0] += 1.0
-        slope = self._initial_velocity(points_moved, start) - rest
-        points[0] -= rest / slope
+        slope = self._initial_velocity(points_moved, start) - velocity
+        points[0] += (self.initial_velocity - velocity) / slope
         self.zmp_points = points
         self._segments = self._solve(points, start)
 
@@ -105,7 +110,8 @@ class LipmComTrajectory(ComTrajectory):
 
     def horizontal(self, times: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """CoM position [m], velocity [m/s] and acceleration [m/s²] in the
-        plane at ``times`` [s] (before the first waypoint: at rest there), (n, 2) each."""
+        plane at ``times`` [s] (before the first waypoint: its position and
+        initial velocity, no acceleration), (n, 2) each."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
         starts, durations, zmp, slopes, growth, decaying = self._segments
         clamped = np.maximum(times, starts[0])
@@ -121,7 +127,7 @@ class LipmComTrajectory(ComTrajectory):
         velocity = slopes[index] + omega * (half_growth * e_plus - e * e_minus)
         acceleration = omega**2 * (position - zmp_now)
         before = times < starts[0]
-        velocity[before] = 0.0
+        velocity[before] = self.initial_velocity
         acceleration[before] = 0.0
         return position, velocity, acceleration
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from layered_locomotion.messages import FootTrajectory, SwingSample
 
-__all__ = ["SwingSample", "SwingTrajectory"]
+__all__ = ["ShiftedSwing", "SwingSample", "SwingTrajectory"]
 
 
 def _blend(s: float) -> tuple[float, float, float]:
@@ -121,6 +121,35 @@ class SwingTrajectory(FootTrajectory):
             velocity[:] = 0.0
             acceleration[:] = 0.0
         return SwingSample(position, velocity, acceleration)
+
+
+class ShiftedSwing(FootTrajectory):
+    """A swing whose touchdown moved by ``offset`` [m] after it started (a
+    step adjustment): ``base`` plus ``offset`` blended in over the whole swing
+    (the horizontal blend's quintic, zero rate at both ends), so the foot
+    lands at ``base.end + offset``.
+
+    Args:
+        base: the swing as planned at lift-off.
+        offset: move of the touchdown point [m], (3,).
+    """
+
+    def __init__(self, base: SwingTrajectory, offset: np.ndarray) -> None:
+        self.base = base
+        self.offset = np.asarray(offset, dtype=float)
+        self.start_time, self.end_time = base.start_time, base.end_time
+        self.end = base.end + self.offset
+
+    def sample(self, time: float) -> SwingSample:
+        position, velocity, acceleration = self.base.sample(time)
+        duration = self.end_time - self.start_time
+        value, first, second = _blend((time - self.start_time) / duration)
+        inside = self.start_time <= time <= self.end_time
+        return SwingSample(
+            position + value * self.offset,
+            velocity + (first / duration * self.offset if inside else 0.0),
+            acceleration + (second / duration**2 * self.offset if inside else 0.0),
+        )
 
 
 def swing_path(swing: SwingTrajectory, *, samples: int = 24) -> tuple[np.ndarray, np.ndarray]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import bisect
+import math
 
 import numpy as np
 
@@ -10,9 +11,10 @@ from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import robot_corners
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.planner import TrajectoryPlanner
-from layered_locomotion.messages import PlannerOutput, RobotState
+from layered_locomotion.messages import GRAVITY, PlannerOutput, RobotState
 from layered_locomotion.planning.gait_planner import base_heading
 from layered_locomotion.planning.lipm import LipmComTrajectory
+from layered_locomotion.planning.swing import ShiftedSwing
 from layered_locomotion.planning.walk_metrics import walking_summary
 from layered_locomotion.planning.walk_pattern import WalkPattern, straight_walk
 from layered_locomotion.planning.walk_planner_config import WalkPlannerConfig
@@ -68,12 +70,65 @@ class WalkPlanner(TrajectoryPlanner):
             height=float(com[2]) - feet_height,
             heading=heading,
         )
+        self.adjustments = 0
+        self._adjusted: set[int] = set()  # steps adjusted once already (a step moves at most once)
+        self._use_pattern(self.pattern.swings(apex=config.swing_apex))
+        self._output = PlannerOutput(tick=0, contact_plan=self.contact_plan, com_trajectory=self.com_trajectory)
+
+    def _use_pattern(self, swings) -> None:
+        """Contact plan and swings (one per step of ``self.pattern``) in effect."""
         self.contact_plan = self.pattern.contact_plan(self.corners)
-        self.swings = self.pattern.swings(apex=config.swing_apex)
+        self.swings = tuple(swings)
         self._touchdowns = {
             name: [s for s, step in zip(self.swings, self.pattern.steps) if step.contact == name] for name in self.corners
         }
-        self._output = PlannerOutput(tick=0, contact_plan=self.contact_plan, com_trajectory=self.com_trajectory)
+
+    def _adjust_steps(self, state: RobotState, time: float) -> None:
+        """Step adjustment (see :class:`WalkPlannerConfig`), in single support."""
+        config, pattern, reference = self.config, self.pattern, self.com_trajectory
+        index = next((j for j, s in enumerate(pattern.steps) if s.lift_time <= time < s.touchdown_time), None)
+        if index is None:
+            return
+        step = pattern.steps[index]
+        if index in self._adjusted or time > step.touchdown_time - config.adjustment_deadline_s:
+            return
+        omega = reference.omega
+        position, velocity, _ = reference.horizontal([time])
+        com, com_velocity = state.centroidal.com_position[:2], state.com_velocity[:2]
+        offset = (com + com_velocity / omega) - (position[0] + velocity[0] / omega)
+        if np.linalg.norm(offset) < config.adjustment_threshold:
+            return
+        shift = offset * math.exp(omega * (step.touchdown_time - time))
+        shift *= min(1.0, config.max_adjustment / float(np.linalg.norm(shift)))
+        # Sideways, the landing foot stays on its side of the stance foot.
+        left_axis = pattern.left_axis[:2]
+        stance = next(s.end for s in reversed(pattern.steps[:index]) if s.contact != step.contact) if any(
+            s.contact != step.contact for s in pattern.steps[:index]
+        ) else pattern.initial_feet[next(n for n in self.corners if n != step.contact)]
+        side = 1.0 if step.contact == pattern.left else -1.0
+        width = side * float(left_axis @ (step.end[:2] + shift - stance[:2]))
+        if width < config.min_step_width:
+            shift += side * (config.min_step_width - width) * left_axis
+        self.pattern = pattern.shifted(index, shift)
+        swings = list(self.pattern.swings(apex=config.swing_apex))
+        current = self.swings[index]
+        base = current.base if isinstance(current, ShiftedSwing) else current
+        swings[index] = ShiftedSwing(base, self.pattern.steps[index].end - base.end)
+        for j in range(index):
+            swings[j] = self.swings[j]
+        self._use_pattern(swings)
+        cut = self.pattern.zmp_times > time
+        zmp_now = np.array([np.interp(time, self.pattern.zmp_times, self.pattern.zmp_points[:, k]) for k in range(2)])
+        self.com_trajectory = LipmComTrajectory(
+            zmp_times=np.concatenate([[time], self.pattern.zmp_times[cut]]),
+            zmp_points=np.vstack([zmp_now, self.pattern.zmp_points[cut]]),
+            initial_com=np.array([com[0], com[1], reference.initial_com[2]]),
+            initial_velocity=com_velocity,
+            height=-GRAVITY[2] / omega**2,
+            heading=reference.heading_at(time),
+        )
+        self._adjusted.add(index)
+        self.adjustments += 1
 
     def swings_at(self, time: float) -> dict:
         """Contact name -> the swing it is in at ``time`` [s] or makes next (none after its last)."""
@@ -89,11 +144,14 @@ class WalkPlanner(TrajectoryPlanner):
         of the run (empty before a reset)."""
         if self.pattern is None:
             return {}
-        return {"walking": walking_summary(log, self.pattern.steps, mass=self._mass).as_dict()}
+        summary = walking_summary(log, self.pattern.steps, mass=self._mass).as_dict()
+        return {"walking": {**summary, "step_adjustments": self.adjustments}}
 
     def step(self, state: RobotState, *, tick: int, time: float) -> PlannerOutput:
         if self._output is None:
             self.reset(initial_state=state)
+        if self.config.step_adjustment:
+            self._adjust_steps(state, time)
         return PlannerOutput(
             tick=tick,
             contact_plan=self.contact_plan,

@@ -33,6 +33,18 @@ class WalkPlannerConfig(LayerConfig):
         com_height: CoM height above the feet at reset [m]; ``None`` keeps the
             measured one. Sets the pendulum's ω = √(g / height).
         max_step_length: largest step length accepted [m].
+        step_adjustment: move footsteps after a push. In single support,
+            when the measured divergent component of motion ``ξ = c + ċ/ω``
+            is more than ``adjustment_threshold`` off the reference's, the
+            swinging foot's touchdown and every later footstep move by that
+            offset grown to touchdown (``δ e^{ω (t_touchdown − t)}``: where the
+            unchanged stance ZMP takes ξ), at most ``max_adjustment`` and
+            keeping the feet ``min_step_width`` apart sideways; the CoM
+            reference is replanned from the measured CoM and velocity.
+            Not later than ``adjustment_deadline_s`` before touchdown.
+        adjustment_threshold: [m]. max_adjustment: [m] per step.
+        min_step_width: least lateral distance between the feet [m].
+        adjustment_deadline_s: [s].
     """
 
     kind: Literal["walk"] = "walk"
@@ -47,6 +59,11 @@ class WalkPlannerConfig(LayerConfig):
     zmp_inset: NonNegativeFloat = 0.0
     com_height: PositiveFloat | None = None
     max_step_length: PositiveFloat = 0.4
+    step_adjustment: bool = False
+    adjustment_threshold: PositiveFloat = 0.03
+    max_adjustment: PositiveFloat = 0.15
+    min_step_width: PositiveFloat = 0.15
+    adjustment_deadline_s: NonNegativeFloat = 0.1
 
     @property
     def step_length(self) -> float:
