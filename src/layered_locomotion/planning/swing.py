@@ -137,6 +137,8 @@ class ShiftedSwing(FootTrajectory):
     def __init__(self, base: SwingTrajectory, offset: np.ndarray) -> None:
         self.base = base
         self.offset = np.asarray(offset, dtype=float)
+        if not isinstance(base, SwingTrajectory):
+            raise TypeError(f"a shifted swing needs a SwingTrajectory, got {type(base).__name__}")
         self.start_time, self.end_time = base.start_time, base.end_time
         self.end = base.end + self.offset
 

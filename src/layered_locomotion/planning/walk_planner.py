@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -11,7 +13,7 @@ from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import robot_corners
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.interfaces.planner import TrajectoryPlanner
-from layered_locomotion.messages import GRAVITY, PlannerOutput, RobotState
+from layered_locomotion.messages import GRAVITY, FootTrajectory, PlannerOutput, RobotState
 from layered_locomotion.planning.gait_planner import base_heading
 from layered_locomotion.planning.lipm import LipmComTrajectory
 from layered_locomotion.planning.swing import ShiftedSwing
@@ -29,7 +31,7 @@ class WalkPlanner(TrajectoryPlanner):
     linear inverted pendulum over the ZMP path of the footsteps
     (:class:`~layered_locomotion.planning.lipm.LipmComTrajectory`), at the
     heading. Each call hands the swing of every foot that is in the air or
-    lifts next."""
+    lifts next, after moving footsteps when ``step_adjustment`` asks."""
 
     def __init__(self, config: WalkPlannerConfig, context: BuildContext) -> None:
         self.config = config
@@ -85,43 +87,31 @@ class WalkPlanner(TrajectoryPlanner):
 
     def _adjust_steps(self, state: RobotState, time: float) -> None:
         """Step adjustment (see :class:`WalkPlannerConfig`), in single support."""
-        config, pattern, reference = self.config, self.pattern, self.com_trajectory
+        config, pattern = self.config, self.pattern
         index = next((j for j, s in enumerate(pattern.steps) if s.lift_time <= time < s.touchdown_time), None)
-        if index is None:
+        if index is None or index in self._adjusted:
             return
         step = pattern.steps[index]
-        if index in self._adjusted or time > step.touchdown_time - config.adjustment_deadline_s:
+        if time > step.touchdown_time - config.adjustment_deadline_s:
             return
-        omega = reference.omega
+        reference, omega = self.com_trajectory, self.com_trajectory.omega
         position, velocity, _ = reference.horizontal([time])
         com, com_velocity = state.centroidal.com_position[:2], state.com_velocity[:2]
         offset = (com + com_velocity / omega) - (position[0] + velocity[0] / omega)
         if np.linalg.norm(offset) < config.adjustment_threshold:
             return
-        shift = offset * math.exp(omega * (step.touchdown_time - time))
-        shift *= min(1.0, config.max_adjustment / float(np.linalg.norm(shift)))
-        # Sideways, the landing foot stays on its side of the stance foot.
-        left_axis = pattern.left_axis[:2]
-        stance = next(s.end for s in reversed(pattern.steps[:index]) if s.contact != step.contact) if any(
-            s.contact != step.contact for s in pattern.steps[:index]
-        ) else pattern.initial_feet[next(n for n in self.corners if n != step.contact)]
-        side = 1.0 if step.contact == pattern.left else -1.0
-        width = side * float(left_axis @ (step.end[:2] + shift - stance[:2]))
-        if width < config.min_step_width:
-            shift += side * (config.min_step_width - width) * left_axis
+        shift = self._bounded_shift(index, offset * math.exp(omega * (step.touchdown_time - time)), time)
         self.pattern = pattern.shifted(index, shift)
         swings = list(self.pattern.swings(apex=config.swing_apex))
-        current = self.swings[index]
-        base = current.base if isinstance(current, ShiftedSwing) else current
-        swings[index] = ShiftedSwing(base, self.pattern.steps[index].end - base.end)
-        for j in range(index):
-            swings[j] = self.swings[j]
+        swings[index] = ShiftedSwing(self.swings[index], self.pattern.steps[index].end - self.swings[index].end)
         self._use_pattern(swings)
-        cut = self.pattern.zmp_times > time
-        zmp_now = np.array([np.interp(time, self.pattern.zmp_times, self.pattern.zmp_points[:, k]) for k in range(2)])
+        # The CoM reference restarts from the measured state over the new ZMP path.
+        times, points = self.pattern.zmp_times, self.pattern.zmp_points
+        later = times > time
+        now = np.array([np.interp(time, times, points[:, k]) for k in range(2)])
         self.com_trajectory = LipmComTrajectory(
-            zmp_times=np.concatenate([[time], self.pattern.zmp_times[cut]]),
-            zmp_points=np.vstack([zmp_now, self.pattern.zmp_points[cut]]),
+            zmp_times=np.concatenate([[time], times[later]]),
+            zmp_points=np.vstack([now, points[later]]),
             initial_com=np.array([com[0], com[1], reference.initial_com[2]]),
             initial_velocity=com_velocity,
             height=-GRAVITY[2] / omega**2,
@@ -130,7 +120,22 @@ class WalkPlanner(TrajectoryPlanner):
         self._adjusted.add(index)
         self.adjustments += 1
 
-    def swings_at(self, time: float) -> dict:
+    def _bounded_shift(self, index: int, shift: np.ndarray, time: float) -> np.ndarray:
+        """``shift`` [m] of step ``index`` cut to ``max_adjustment``, then moved
+        out so the landing foot stays ``min_step_width`` to its side of the stance foot."""
+        config, pattern = self.config, self.pattern
+        step = pattern.steps[index]
+        shift = shift * min(1.0, config.max_adjustment / float(np.linalg.norm(shift)))
+        other = next(n for n in self.corners if n != step.contact)
+        stance = self.contact_plan.current_or_next_phase(other, time).position
+        left_axis = pattern.left_axis[:2]
+        side = 1.0 if step.contact == pattern.left else -1.0
+        width = side * float(left_axis @ (step.end[:2] + shift - stance[:2]))
+        if width < config.min_step_width:
+            shift = shift + side * (config.min_step_width - width) * left_axis
+        return shift
+
+    def swings_at(self, time: float) -> dict[str, FootTrajectory]:
         """Contact name -> the swing it is in at ``time`` [s] or makes next (none after its last)."""
         swings = {}
         for name, own in self._touchdowns.items():
@@ -139,7 +144,7 @@ class WalkPlanner(TrajectoryPlanner):
                 swings[name] = own[index]
         return swings
 
-    def run_summary(self, log) -> dict:
+    def run_summary(self, log: Mapping[str, np.ndarray]) -> dict[str, Any]:
         """``walking``: :class:`~layered_locomotion.planning.walk_metrics.WalkingSummary`
         of the run (empty before a reset)."""
         if self.pattern is None:
