@@ -53,6 +53,13 @@ def right_foot_normal_forces(ramp_s: float) -> tuple[np.ndarray, float, float]:
         time = tick * wbc.base_dt
         command = wbc.step(state, plan, mpc, tick=tick, time=time)
         assert wbc.last_status == "PROXQP_SOLVED"
+        for name, corners in wbc.last_forces.items():
+            normals = corners[:, 2]
+            assert normals.min() >= -1e-6  # no corner pulls: the CoP stays inside the sole
+            if normals.sum() > 1.0:
+                local = np.asarray(wbc.robot.corners()[name])
+                cop = normals @ local[:, :2] / normals.sum()
+                assert np.all(cop >= local[:, :2].min(axis=0) - 1e-9) and np.all(cop <= local[:, :2].max(axis=0) + 1e-9)
         right = wbc.last_forces.get("right_foot")
         forces.append(0.0 if right is None else float(right[:, 2].sum()))
         assert command.contacts_active["right_foot"] == plan.contact_plan.is_active("right_foot", time)
