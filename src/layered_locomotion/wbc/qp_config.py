@@ -112,6 +112,26 @@ class BaseOrientationTaskConfig(PdTaskConfig):
     kd: NonNegativeFloat = 20.0
 
 
+class TorsoOrientationTaskConfig(TaskConfig):
+    """A body frame (a humanoid's torso) upright at the plan's heading, yaw
+    rate and pitch, like the base (``weight`` [s⁴/rad²]).
+
+    Attributes:
+        frame: the robot's (Pinocchio) frame name, e.g. ``torso_link`` (G1), ``chest`` (ergoCub).
+        weight, kp [1/s²], kd [1/s]: as the base orientation's.
+    """
+
+    frame: str
+    weight: NonNegativeFloat = 10.0
+    kp: NonNegativeFloat = 100.0
+    kd: NonNegativeFloat = 20.0
+
+    def build(self, *, mass, nominal_joint_positions):
+        from layered_locomotion.wbc.qp_tasks import FrameOrientationTask
+
+        return FrameOrientationTask(frame=self.frame, weight=self.weight, kp=self.kp, kd=self.kd)
+
+
 class SwingFootTaskConfig(PdTaskConfig):
     """Swinging feet along the plan's swing trajectories (``weight`` [s⁴/m²])."""
 
@@ -158,6 +178,7 @@ class WbcTasks(StrictModel):
     contact_force: ContactForceTaskConfig | None = Field(default_factory=ContactForceTaskConfig)
     momentum: MomentumTaskConfig | None = Field(default_factory=MomentumTaskConfig)
     base_orientation: BaseOrientationTaskConfig | None = Field(default_factory=BaseOrientationTaskConfig)
+    torso_orientation: TorsoOrientationTaskConfig | None = None
     swing_foot: SwingFootTaskConfig | None = Field(default_factory=SwingFootTaskConfig)
     posture: PostureTaskConfig | None = Field(default_factory=PostureTaskConfig)
     regularization: RegularizationTaskConfig = Field(default_factory=RegularizationTaskConfig)
@@ -193,6 +214,15 @@ class WholeBodyQpConfig(LayerConfig):
         friction_scale: the pyramid uses ``friction_scale * μ`` (``1/√2`` makes
             the pyramid inscribed in the true cone).
         min_normal_force, max_normal_force: bounds on each corner's normal force [N].
+        contact_ramp_s: length of the normal-force ramps at touchdown and
+            lift-off [s]: during the first and the last ``contact_ramp_s`` of
+            a stance phase the contact's corners together carry at most
+            ``contact_ramp_force`` times the fraction of the ramp gone (0 at
+            the switch), so a contact's force changes by at most
+            ``contact_ramp_force · dt / contact_ramp_s`` over a WBC period
+            ``dt`` when it switches. A phase starting at t <= 0 (the robot
+            starts on it) has no touchdown ramp. 0: no ramps.
+        contact_ramp_force: the ramps' full force [N]; ``None``: the robot's weight.
         torque_limit_scale: fraction of the robot's torque limits the QP may use.
         joint_references: also send joint position/velocity references (the
             state predicted half a WBC period ahead with the QP accelerations) for
@@ -213,6 +243,8 @@ class WholeBodyQpConfig(LayerConfig):
     friction_scale: PositiveFloat = 0.7
     min_normal_force: NonNegativeFloat = 0.0
     max_normal_force: PositiveFloat = 2000.0
+    contact_ramp_s: NonNegativeFloat = 0.0
+    contact_ramp_force: PositiveFloat | None = None
     torque_limit_scale: PositiveFloat = 1.0
     joint_references: bool = True
     qp_solver: str = PROXSUITE
