@@ -23,6 +23,7 @@ from one side of an edge to the other as the nominal point slides across it.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,6 +34,9 @@ LEG_HALF_WIDTH = 0.02
 
 LINK_MARGIN = 0.01
 """Least height [m] of a leg's links above the level the foot stands on."""
+
+EDGE_MARGIN = 1e-6
+"""Distance [m] from a box's edge within which :meth:`GroundHeights.uniform` counts it as in a rectangle."""
 
 _DIRECTIONS = np.array([[math.cos(a), math.sin(a)] for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False)])
 _RING = np.concatenate([_DIRECTIONS, 0.5 * _DIRECTIONS])  # level test: 8 directions, full and half radius
@@ -50,9 +54,24 @@ class GroundHeights:
         boxes = terrain.boxes
         self.level_only = all(pitch == 0.0 for _, _, pitch in boxes)
         if boxes and self.level_only:
-            self.lower = np.array([c[:2] - h[:2] for c, h, _ in boxes])
-            self.upper = np.array([c[:2] + h[:2] for c, h, _ in boxes])
+            lower = np.array([c[:2] - h[:2] for c, h, _ in boxes])
+            upper = np.array([c[:2] + h[:2] for c, h, _ in boxes])
             self.top = np.array([c[2] + h[2] for c, h, _ in boxes])
+            self._centre, self._half = 0.5 * (lower + upper), 0.5 * (upper - lower)
+            self._lower, self._upper = lower, upper
+
+    def uniform(self, lower: np.ndarray, upper: np.ndarray) -> bool:
+        """The ground is one level on the rectangle [lower, upper] (x, y) [m]:
+        no box's edge is in it or within ``EDGE_MARGIN`` of it (each box
+        contains it or misses it). ``False`` when unknown (pitched boxes)."""
+        if not self.terrain.boxes:
+            return True
+        if not self.level_only:
+            return False
+        lo, hi = lower - EDGE_MARGIN, upper + EDGE_MARGIN
+        misses = np.any((hi < self._lower) | (lo > self._upper), axis=1)
+        contains = np.all((self._lower < lo) & (hi < self._upper), axis=1)
+        return bool(np.all(misses | contains))
 
     def __call__(self, x, y) -> np.ndarray:
         x, y = np.asarray(x, float), np.asarray(y, float)
@@ -61,10 +80,62 @@ class GroundHeights:
         if not self.level_only:
             return np.vectorize(lambda a, b: self.terrain(float(a), float(b)))(x, y)
         px, py = x[..., None], y[..., None]
-        inside = (np.abs(px - 0.5 * (self.lower[:, 0] + self.upper[:, 0])) <= 0.5 * (self.upper[:, 0] - self.lower[:, 0])) & (
-            np.abs(py - 0.5 * (self.lower[:, 1] + self.upper[:, 1])) <= 0.5 * (self.upper[:, 1] - self.lower[:, 1])
-        )
+        inside = (np.abs(px - self._centre[:, 0]) <= self._half[:, 0]) & (np.abs(py - self._centre[:, 1]) <= self._half[:, 1])
         return np.max(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)
+
+
+@dataclass(frozen=True)
+class FootholdDecision:
+    """What :meth:`FootholdSelector.select` decided for one placement, and
+    the inputs it decided from.
+
+    Attributes:
+        nominal: the heuristic's foothold (x, y) [m].
+        hip: the hip at touchdown [m] (``None``: no leg test).
+        heading: [rad]. foot_height: [m]. level: the latched ground height [m] or ``None``.
+        choice: the chosen foothold (x, y) [m]; ``None`` with ``fixed``.
+        fixed: a foothold [m] kept whatever the nominal point (the last choice
+            of a swing with no valid point on its level), or ``None``.
+    """
+
+    nominal: np.ndarray
+    hip: np.ndarray | None
+    heading: float
+    foot_height: float
+    level: float | None
+    choice: np.ndarray | None
+    fixed: np.ndarray | None
+
+    def holds_for(
+        self,
+        nominal: np.ndarray,
+        hip: np.ndarray | None,
+        heading: float,
+        *,
+        foot_height: float,
+        level: float | None,
+        tolerance: float,
+    ) -> bool:
+        """The decision stands for these inputs: the same foot height and
+        latched level, the nominal point and the hip within ``tolerance`` [m]
+        (largest coordinate difference), the heading within ``tolerance``
+        [rad] (what moves a point 1 m away by ``tolerance`` [m])."""
+        if foot_height != self.foot_height or level != self.level or (hip is None) != (self.hip is None):
+            return False
+        if np.max(np.abs(nominal - self.nominal)) > tolerance:
+            return False
+        if hip is not None and np.max(np.abs(np.asarray(hip) - self.hip)) > tolerance:
+            return False
+        return abs(heading - self.heading) <= tolerance
+
+    def foothold(self, nominal: np.ndarray) -> np.ndarray:
+        """The foothold (x, y) [m] for the nominal point ``nominal``: the
+        decided one for the same nominal point, else ``nominal`` plus the shift."""
+        if self.fixed is not None:
+            return self.fixed
+        if np.array_equal(nominal, self.nominal):
+            return self.choice
+        return nominal + (self.choice - self.nominal)
 
 
 class FootholdSelector:
@@ -76,6 +147,9 @@ class FootholdSelector:
         max_shift, max_side_shift, step: [m] (a zero leg length disables the
             leg test, ``max_shift = 0`` the adjustment; ``max_side_shift``
             ``None``: ``flat_radius``).
+        reuse_tolerance: a placement's decision is reused while its nominal
+            point and hip are within this [m] of those it was made with, and
+            its heading within this [rad] (0: only for the same inputs).
     """
 
     def __init__(
@@ -90,6 +164,7 @@ class FootholdSelector:
         max_shift: float,
         max_side_shift: float | None = None,
         step: float = 0.01,
+        reuse_tolerance: float = 0.0,
     ) -> None:
         self.terrain = terrain
         self.heights = GroundHeights(terrain)
@@ -97,8 +172,12 @@ class FootholdSelector:
         self.thigh_length, self.calf_length, self.leg_clearance = thigh_length, calf_length, leg_clearance
         self.max_shift, self.step = max_shift, step
         self.enabled = bool(terrain.boxes) and max_shift > 0
+        self.reuse_tolerance = reuse_tolerance
         self._levels: dict[tuple[str, int], float] = {}
         self._choices: dict[tuple[str, int], np.ndarray] = {}
+        self._decisions: dict[tuple[str, int], FootholdDecision] = {}
+        self.decisions_made = 0
+        """Searches run by :meth:`select` (the others reused a decision)."""
         def offsets(largest: float) -> np.ndarray:  # ±step, ±2 step, ... up to largest, nearest first
             steps = np.arange(self.step, largest + 1e-9, self.step)
             return np.ravel(np.column_stack([steps, -steps]))[:, None]
@@ -139,14 +218,10 @@ class FootholdSelector:
         ground = np.array([self.terrain(float(foot[0]), float(foot[1]))])
         return bool(self._legs_clear(foot[None], ground, np.asarray(hip, float), heading)[0])
 
-    def _legs_clear(self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray:
-        """(n,) booleans: each leg from ``hip`` to ``feet`` (n, 3) (standing on
-        ``ground`` (n,)) is within reach, and its calf and thigh (and their
-        sides) stay ``leg_clearance`` above ground higher than the foot's, and
-        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot)."""
+    def _leg_points(self, feet: np.ndarray, hip: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) within reach, and (n, samples, 3) points along the calf and the
+        thigh of each two-link leg from ``hip`` to ``feet`` (n, 3), knee backwards."""
         calf, thigh = self.calf_length, self.thigh_length
-        if calf <= 0 or thigh <= 0:
-            return np.ones(len(feet), bool)
         forward = np.array([math.cos(heading), math.sin(heading)])
         du = (hip[:2] - feet[:, :2]) @ forward
         dw = hip[2] - feet[:, 2]
@@ -164,7 +239,18 @@ class FootholdSelector:
                 knees[:, None] + _THIGH_SAMPLES[None, :, None] * (hip - knees)[:, None],
             ],
             axis=1,
-        )  # (n, samples, 3)
+        )
+        return reach, points
+
+    def _legs_clear(self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray:
+        """(n,) booleans: each leg from ``hip`` to ``feet`` (n, 3) (standing on
+        ``ground`` (n,)) is within reach, and its calf and thigh (and their
+        sides) stay ``leg_clearance`` above ground higher than the foot's, and
+        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot)."""
+        if self.calf_length <= 0 or self.thigh_length <= 0:
+            return np.ones(len(feet), bool)
+        reach, points = self._leg_points(feet, hip, heading)  # (n, samples, 3)
+        forward = np.array([math.cos(heading), math.sin(heading)])
         side = LEG_HALF_WIDTH * np.array([-forward[1], forward[0]])
         offsets = np.array([[0.0, 0.0], side, -side])
         heights = self.heights(points[..., 0, None] + offsets[:, 0], points[..., 1, None] + offsets[:, 1])
@@ -172,6 +258,26 @@ class FootholdSelector:
         margin = np.where(higher, self.leg_clearance, LINK_MARGIN)
         clear = np.all(heights + margin <= points[..., 2, None], axis=(1, 2))
         return reach & clear
+
+    def _valid_on_one_level(
+        self, xy: np.ndarray, *, foot_height: float, hip: np.ndarray | None, heading: float, level: float | None
+    ) -> bool:
+        """``True`` when the foothold ``xy`` passes :meth:`valid_many` (and is
+        on ``level``, if given) because the ground is one level everywhere the
+        tests look (:meth:`GroundHeights.uniform`), and the leg is within reach
+        and above it; ``False`` when that does not settle it."""
+        ground = float(self.heights(xy[:1], xy[1:2])[0])
+        if level is not None and not abs(ground - level) <= self.level_tolerance:
+            return False
+        lower, upper = xy - self.flat_radius, xy + self.flat_radius
+        if hip is not None and self.calf_length > 0 and self.thigh_length > 0:
+            foot = np.array([[xy[0], xy[1], ground + foot_height]])
+            reach, points = self._leg_points(foot, np.asarray(hip, float), heading)
+            if not reach[0] or not np.all(ground + LINK_MARGIN <= points[0, :, 2]):
+                return False
+            lower = np.minimum(lower, points[0, :, :2].min(axis=0) - LEG_HALF_WIDTH)
+            upper = np.maximum(upper, points[0, :, :2].max(axis=0) + LEG_HALF_WIDTH)
+        return self.heights.uniform(lower, upper)
 
     def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
         """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip``."""
@@ -214,6 +320,11 @@ class FootholdSelector:
         there (if none is valid there, the last choice stays): the target of a
         swing never flips to the other side of an edge.
 
+        The decision is kept for the placement (``name``, ``touchdown``) and
+        reused while its inputs stay within ``reuse_tolerance`` of those it
+        was made with (:class:`FootholdDecision`): the foothold is then
+        ``nominal`` plus the decided shift, following the nominal point.
+
         Args:
             nominal: the heuristic's foothold (x, y used) [m].
             heading: the body's heading at the foothold [rad].
@@ -225,41 +336,14 @@ class FootholdSelector:
             return nominal
         key = (name, int(round(touchdown * 1e6)))
         level = self._levels.get(key)
-
-        def first_valid(candidates: np.ndarray) -> np.ndarray | None:
-            for begin in range(0, len(candidates), _CHUNK):  # nearest first, a few at a time
-                chunk = candidates[begin : begin + _CHUNK]
-                ok = self.valid_many(chunk, foot_height=foot_height, hip=hip, heading=heading)
-                if level is not None:
-                    ok &= np.abs(self.heights(chunk[:, 0], chunk[:, 1]) - level) <= self.level_tolerance
-                index = np.flatnonzero(ok)
-                if index.size:
-                    return chunk[index[0]]
-            return None
-
-        along = np.array([math.cos(heading), math.sin(heading)])
-        across = np.array([-along[1], along[0]])
-        candidates = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
-        choice = None
-        for group in candidates:
-            choice = first_valid(group)
-            if choice is not None:
-                break
-        if choice is None:
-            previous = self._choices.get(key)
-            if previous is not None:
-                # Nothing valid on the latched level: keep the last choice for
-                # this swing rather than switching level mid-swing.
-                choice = previous
-            else:
-                # No foothold the leg reaches cleanly: at least level ground.
-                hip = None
-                for group in candidates:
-                    choice = first_valid(group)
-                    if choice is not None:
-                        break
-        if choice is None:
-            choice = nominal
+        decision = self._decisions.get(key)
+        if decision is None or not decision.holds_for(
+            nominal, hip, heading, foot_height=foot_height, level=level, tolerance=self.reuse_tolerance
+        ):
+            decision = self._decide(key, nominal, heading, foot_height=foot_height, hip=hip, level=level)
+            self._decisions[key] = decision
+            self.decisions_made += 1
+        choice = decision.foothold(nominal)
         if latch:
             if len(self._levels) > 256:
                 self._levels.clear()
@@ -267,6 +351,68 @@ class FootholdSelector:
             self._levels.setdefault(key, self.terrain(float(choice[0]), float(choice[1])))
             self._choices[key] = choice
         return choice
+
+    def forget_before(self, time: float) -> None:
+        """Drop what is kept for placements touching down before ``time`` [s]."""
+        limit = int(round(time * 1e6))
+        for kept in (self._decisions, self._levels, self._choices):
+            for key in [key for key in kept if key[1] < limit]:
+                del kept[key]
+
+    def _decide(
+        self,
+        key: tuple[str, int],
+        nominal: np.ndarray,
+        heading: float,
+        *,
+        foot_height: float,
+        hip: np.ndarray | None,
+        level: float | None,
+    ) -> "FootholdDecision":
+        """The search of :meth:`select` for one placement, as a decision."""
+        inputs = dict(
+            nominal=nominal,
+            hip=None if hip is None else np.array(hip, float),
+            heading=heading,
+            foot_height=foot_height,
+            level=level,
+        )
+
+        def first_valid(candidates: np.ndarray, leg_hip: np.ndarray | None) -> np.ndarray | None:
+            for begin in range(0, len(candidates), _CHUNK):  # nearest first, a few at a time
+                chunk = candidates[begin : begin + _CHUNK]
+                ok = self.valid_many(chunk, foot_height=foot_height, hip=leg_hip, heading=heading)
+                if level is not None:
+                    ok &= np.abs(self.heights(chunk[:, 0], chunk[:, 1]) - level) <= self.level_tolerance
+                index = np.flatnonzero(ok)
+                if index.size:
+                    return chunk[index[0]]
+            return None
+
+        def search(leg_hip: np.ndarray | None) -> np.ndarray | None:
+            for group in candidates:
+                choice = first_valid(group, leg_hip)
+                if choice is not None:
+                    return choice
+            return None
+
+        if self._valid_on_one_level(nominal, foot_height=foot_height, hip=hip, heading=heading, level=level):
+            return FootholdDecision(**inputs, choice=nominal, fixed=None)  # what the search finds first
+        along = np.array([math.cos(heading), math.sin(heading)])
+        across = np.array([-along[1], along[0]])
+        candidates = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
+        choice = search(hip)
+        if choice is None:
+            previous = self._choices.get(key)
+            if previous is not None:
+                # Nothing valid on the latched level: keep the last choice for
+                # this swing rather than switching level mid-swing.
+                return FootholdDecision(**inputs, choice=None, fixed=previous)
+            # No foothold the leg reaches cleanly: at least level ground.
+            choice = search(None)
+        if choice is None:
+            choice = nominal
+        return FootholdDecision(**inputs, choice=choice, fixed=None)
 
     def path_height(
         self, start: np.ndarray, end: np.ndarray, heading: float, *, behind: float = 0.0, samples: int = 16

@@ -5,6 +5,7 @@ and a velocity-command CoM reference with a heading."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -56,6 +57,43 @@ MIN_PHASE = 0.15
 STEP_HEIGHT = 0.01
 """A swing whose path crosses ground heights differing by more than this [m]
 goes over a step (``step_swing`` shapes it)."""
+
+
+@dataclass(frozen=True)
+class SwingShape:
+    """The shape found for one swing (the keyword arguments of its
+    :class:`SwingTrajectory` but times and end points) and what it was found for.
+
+    Attributes:
+        lift_time: [s]. lift_position: [m]. landing_time: [s]. landing_position: [m].
+        options: ``apex``, ``obstacle_height``, speeds and step shape.
+    """
+
+    lift_time: float
+    lift_position: np.ndarray
+    landing_time: float
+    landing_position: np.ndarray
+    options: dict
+
+    def holds_for(self, lift_time: float, lift_position: np.ndarray, landing: ContactPhase, *, tolerance: float) -> bool:
+        """The same lift-off and landing time, the landing point within
+        ``tolerance`` [m] (largest coordinate difference)."""
+        return (
+            lift_time == self.lift_time
+            and landing.start_time == self.landing_time
+            and np.array_equal(lift_position, self.lift_position)
+            and float(np.max(np.abs(landing.position - self.landing_position))) <= tolerance
+        )
+
+    def build(self, lift_position: np.ndarray, landing: ContactPhase) -> SwingTrajectory:
+        """The swing with this shape from ``lift_position`` to ``landing``."""
+        return SwingTrajectory(
+            start_time=self.lift_time,
+            end_time=landing.start_time,
+            start=lift_position,
+            end=landing.position,
+            **self.options,
+        )
 
 
 class GaitPlanner(TrajectoryPlanner):
@@ -127,8 +165,10 @@ class GaitPlanner(TrajectoryPlanner):
             calf_length=rules.calf_length,
             leg_clearance=rules.leg_clearance,
             max_shift=rules.max_shift,
+            reuse_tolerance=rules.reuse_tolerance,
         )
         self._lift_off = {n: (0.0, np.array(initial_state.contact_positions[n], float)) for n in self.corners}
+        self._swing_shapes: dict[str, SwingShape] = {}
         self._path = np.array(com[:2], float)  # a point of the commanded path (lateral tracking)
         self._path_time: float | None = None
 
@@ -174,6 +214,7 @@ class GaitPlanner(TrajectoryPlanner):
         phases: dict[str, tuple[ContactPhase, ...]] = {}
         swings = {}
         planned_heights, grounds = [], {}
+        self.footholds.forget_before(time)
         for name in self.corners:
             if gait.in_stance(name, time):
                 self._lift_off[name] = (time, np.array(state.contact_positions[name], float))
@@ -209,10 +250,7 @@ class GaitPlanner(TrajectoryPlanner):
                 _, lift_position = self._lift_off[name]
                 earlier = gait.stance_intervals(name, time - gait.period, time)
                 lift_time = max((end for _, end in earlier if end <= time), default=time)
-                swing = self._swing(name, lift_time, lift_position, placements[0])
-                if self.footholds.enabled:
-                    swing = self._clear_swing(name, swing)
-                swings[name] = swing
+                swings[name] = self._swing_to(name, lift_time, lift_position, placements[0])
         target = float(np.mean(planned_heights)) + self._nominal_height
         self._height = HeightProfile(
             start_time=time, height=current_height, velocity=current_rate, target=target, settle_s=config.height_blend_s
@@ -269,10 +307,52 @@ class GaitPlanner(TrajectoryPlanner):
         tilt = -math.sin(pitch) * float(self._hips[name][0])  # nose down: front hips lower
         return np.array([xy[0], xy[1], height - sag + tilt + self.config.footholds.hip_height])
 
+    def _swing_to(
+        self, name: str, lift_time: float, lift_position: np.ndarray, landing: ContactPhase
+    ) -> SwingTrajectory:
+        """``name``'s swing from its lift-off to ``landing``: :meth:`_swing`
+        made clear of the ground by :meth:`_clear_swing`. The shape found is
+        kept for the swing (:class:`SwingShape`) and reused while the landing
+        point stays within ``footholds.reuse_tolerance`` of the one it was
+        found for."""
+        kept = self._swing_shapes.get(name)
+        tolerance = self.config.footholds.reuse_tolerance
+        if kept is not None and kept.holds_for(lift_time, lift_position, landing, tolerance=tolerance):
+            return kept.build(lift_position, landing)
+        options = self._plain_swing_options(name, lift_position, landing)
+        swing = SwingTrajectory(
+            start_time=lift_time, end_time=landing.start_time, start=lift_position, end=landing.position, **options
+        )
+        own = options
+        if self.footholds.enabled:
+            options = self._clear_swing_options(name, swing, own)
+        self._swing_shapes[name] = SwingShape(
+            lift_time=lift_time,
+            lift_position=np.array(lift_position, float),
+            landing_time=landing.start_time,
+            landing_position=np.array(landing.position, float),
+            options=options,
+        )
+        if options is own:
+            return swing
+        return SwingTrajectory(
+            start_time=lift_time, end_time=landing.start_time, start=lift_position, end=landing.position, **options
+        )
+
     def _swing(self, name: str, lift_time: float, lift_position: np.ndarray, landing: ContactPhase) -> SwingTrajectory:
         """Swing from the lift-off point to the next foothold, clearing the
         highest ground under the foot's path and under the shin behind it by
         the apex; over a step, the foot rises before it moves."""
+        return SwingTrajectory(
+            start_time=lift_time,
+            end_time=landing.start_time,
+            start=lift_position,
+            end=landing.position,
+            **self._plain_swing_options(name, lift_position, landing),
+        )
+
+    def _plain_swing_options(self, name: str, lift_position: np.ndarray, landing: ContactPhase) -> dict:
+        """:meth:`_swing`'s keyword arguments of :class:`SwingTrajectory` but times and end points."""
         config = self.config
         rules = config.footholds
         heading = yaw_of(landing.rotation)
@@ -281,11 +361,7 @@ class GaitPlanner(TrajectoryPlanner):
             lift_position, landing.position, heading, behind=0.5 * rules.calf_length
         )
         crosses_step = highest - lowest > STEP_HEIGHT
-        return SwingTrajectory(
-            start_time=lift_time,
-            end_time=landing.start_time,
-            start=lift_position,
-            end=landing.position,
+        return dict(
             apex=config.swing_apex,
             obstacle_height=highest + self._clearance[name],
             lift_velocity=config.swing_lift_velocity,
@@ -301,21 +377,33 @@ class GaitPlanner(TrajectoryPlanner):
         :meth:`_swing_variants` that does, else the one clear at the most
         points of its path. (The calf is kept off edges by the footholds' leg
         test and the pitch; a higher swing only lengthens a step-down.)"""
+        options = self._clear_swing_options(name, swing, None)
+        if options is None:
+            return swing
+        return SwingTrajectory(
+            start_time=swing.start_time, end_time=swing.end_time, start=swing.start, end=swing.end, **options
+        )
+
+    def _clear_swing_options(self, name: str, swing: SwingTrajectory, own: dict | None) -> dict | None:
+        """The keyword arguments of :meth:`_clear_swing`'s choice for ``swing``
+        (``own``: those ``swing`` was built with, returned when it is chosen)."""
         foot_height = self._clearance[name]
         ends = [self.terrain(float(p[0]), float(p[1])) for p in (swing.start, swing.end)]
-        best, best_count = swing, -1
+        best, best_count = own, -1
         for shape, raise_by in self._swing_variants(swing):
-            candidate = SwingTrajectory(
-                start_time=swing.start_time,
-                end_time=swing.end_time,
-                start=swing.start,
-                end=swing.end,
-                apex=self.config.swing_apex + raise_by,
-                obstacle_height=swing.top - self.config.swing_apex,
-                lift_velocity=self.config.swing_lift_velocity,
-                touchdown_velocity=self.config.swing_touchdown_velocity,
-                **shape,
-            ) if shape is not None else swing
+            if shape is None:
+                options, candidate = own, swing
+            else:
+                options = dict(
+                    apex=self.config.swing_apex + raise_by,
+                    obstacle_height=swing.top - self.config.swing_apex,
+                    lift_velocity=self.config.swing_lift_velocity,
+                    touchdown_velocity=self.config.swing_touchdown_velocity,
+                    **shape,
+                )
+                candidate = SwingTrajectory(
+                    start_time=swing.start_time, end_time=swing.end_time, start=swing.start, end=swing.end, **options
+                )
             times, points = swing_path(candidate, samples=SWING_SAMPLES)
             ground = self.footholds.heights(points[:, 0], points[:, 1])
             # Over the level of the nearer end the foot may be as low as it is
@@ -326,9 +414,9 @@ class GaitPlanner(TrajectoryPlanner):
             clear = points[:, 2] >= np.where(other, ground + foot_height + SWING_MARGIN, lowest)
             count = int(np.count_nonzero(clear))
             if count == len(times):
-                return candidate
+                return options
             if count > best_count:
-                best, best_count = candidate, count
+                best, best_count = options, count
         return best
 
     def _swing_variants(self, swing: SwingTrajectory):

@@ -24,6 +24,11 @@ class FootholdRulesConfig(StrictModel):
         leg_clearance: margin between the leg's links and the ground [m]
             (includes the links' half thickness).
         max_shift: largest move of a foothold off an edge [m] (0: footholds never move).
+        reuse_tolerance: a future placement's foothold is searched once and
+            its shift off the nominal point kept while the nominal point and
+            the hip at touchdown stay within this [m] of where they were for
+            the search, and the heading within this [rad]; beyond, the search
+            is made again (0: a search at every planner call).
     """
 
     flat_radius: NonNegativeFloat = 0.06
@@ -33,6 +38,7 @@ class FootholdRulesConfig(StrictModel):
     hip_height: float = 0.014
     leg_clearance: NonNegativeFloat = 0.04
     max_shift: NonNegativeFloat = 0.15
+    reuse_tolerance: NonNegativeFloat = 0.005
 
 
 class StepSwingConfig(StrictModel):
