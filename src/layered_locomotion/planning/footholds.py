@@ -91,7 +91,7 @@ class FootholdDecision:
 
     Attributes:
         nominal: the heuristic's foothold (x, y) [m].
-        hip: the hip at touchdown [m] (``None``: no leg test).
+        hip: the hip at touchdown [m], (3,) or (k, 3) (``None``: no leg test).
         heading: [rad]. foot_height: [m]. level: the latched ground height [m] or ``None``.
         choice: the chosen foothold (x, y) [m]; ``None`` with ``fixed``.
         fixed: a foothold [m] kept whatever the nominal point (the last choice
@@ -272,22 +272,24 @@ class FootholdSelector:
         lower, upper = xy - self.flat_radius, xy + self.flat_radius
         if hip is not None and self.calf_length > 0 and self.thigh_length > 0:
             foot = np.array([[xy[0], xy[1], ground + foot_height]])
-            reach, points = self._leg_points(foot, np.asarray(hip, float), heading)
-            if not reach[0] or not np.all(ground + LINK_MARGIN <= points[0, :, 2]):
-                return False
-            lower = np.minimum(lower, points[0, :, :2].min(axis=0) - LEG_HALF_WIDTH)
-            upper = np.maximum(upper, points[0, :, :2].max(axis=0) + LEG_HALF_WIDTH)
+            for one in np.atleast_2d(np.asarray(hip, float)):
+                reach, points = self._leg_points(foot, one, heading)
+                if not reach[0] or not np.all(ground + LINK_MARGIN <= points[0, :, 2]):
+                    return False
+                lower = np.minimum(lower, points[0, :, :2].min(axis=0) - LEG_HALF_WIDTH)
+                upper = np.maximum(upper, points[0, :, :2].max(axis=0) + LEG_HALF_WIDTH)
         return self.heights.uniform(lower, upper)
 
     def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
-        """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip``."""
+        """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip`` (3,)."""
         if not self.level(foot):
             return False
         return hip is None or self.leg_clear(foot, hip, heading)
 
     def valid_many(self, xy: np.ndarray, *, foot_height: float, hip: np.ndarray | None, heading: float) -> np.ndarray:
         """:meth:`valid` for the footholds at ``xy`` (n, 2), contact points at
-        ``foot_height`` above the ground: (n,) booleans, vectorised."""
+        ``foot_height`` above the ground: (n,) booleans, vectorised; ``hip``
+        (k, 3): the leg clear from each of k hip positions."""
         xy = np.atleast_2d(np.asarray(xy, float))
         ground = self.heights(xy[:, 0], xy[:, 1])
         ring = _RING * self.flat_radius
@@ -296,7 +298,9 @@ class FootholdSelector:
         if hip is None:
             return ok
         feet = np.column_stack([xy, ground + foot_height])
-        return ok & self._legs_clear(feet, ground, np.asarray(hip, float), heading)
+        for one in np.atleast_2d(np.asarray(hip, float)):  # every hip position given
+            ok &= self._legs_clear(feet, ground, one, heading)
+        return ok
 
     def select(
         self,
@@ -329,7 +333,8 @@ class FootholdSelector:
             nominal: the heuristic's foothold (x, y used) [m].
             heading: the body's heading at the foothold [rad].
             foot_height: the contact point's height above the ground [m].
-            hip: the hip's position at touchdown [m] (``None``: no leg test).
+            hip: the hip's position at touchdown [m], (3,), or positions it
+                may take, (k, 3): the leg must be clear from each (``None``: no leg test).
         """
         nominal = np.asarray(nominal, float)[:2]
         if not self.enabled:

@@ -211,6 +211,12 @@ class GaitPlanner(TrajectoryPlanner):
         # How far the body is below its reference now (a load the controllers
         # do not know about): the hips will be that much lower at touchdown.
         sag = min(max(current_height - float(state.centroidal.com_position[2]), 0.0), MAX_SAG)
+        rules = config.footholds
+        heading_error = (
+            math.remainder(base_heading(state) - heading, math.tau)
+            if rules.measured_heading and state.qpos is not None
+            else 0.0
+        )
         phases: dict[str, tuple[ContactPhase, ...]] = {}
         swings = {}
         planned_heights, grounds = [], {}
@@ -230,13 +236,14 @@ class GaitPlanner(TrajectoryPlanner):
                     yaw = provisional.heading_at(middle)
                     xy = com_xy + yaw_rotation(yaw)[:2, :2] @ self._hips[name] + capture
                     if self.footholds.enabled:
+                        leg_yaw = yaw + heading_error
                         xy = self.footholds.select(
                             name,
                             touchdown,
                             xy,
-                            yaw,
+                            leg_yaw,
                             foot_height=self._clearance[name],
-                            hip=self._hip_at(provisional, hip_xy, name, touchdown, sag),
+                            hip=self._test_hips(self._hip_at(provisional, hip_xy, name, touchdown, sag), leg_yaw),
                             latch=swinging and not placements,  # the next foothold of a swinging foot
                         )
                     position = np.array([xy[0], xy[1], self.terrain(xy[0], xy[1]) + self._clearance[name]])
@@ -306,6 +313,16 @@ class GaitPlanner(TrajectoryPlanner):
         pitch, _ = self._pitch.state(time)
         tilt = -math.sin(pitch) * float(self._hips[name][0])  # nose down: front hips lower
         return np.array([xy[0], xy[1], height - sag + tilt + self.config.footholds.hip_height])
+
+    def _test_hips(self, hip: np.ndarray, heading: float) -> np.ndarray:
+        """The hip positions the foothold's leg test is made from [m]: the
+        expected ``hip`` (3,), and with ``hip_drop`` or ``hip_back`` also one
+        lower and further back along ``heading``, (2, 3)."""
+        rules = self.config.footholds
+        if rules.hip_drop == 0.0 and rules.hip_back == 0.0:
+            return hip
+        back = np.array([-rules.hip_back * math.cos(heading), -rules.hip_back * math.sin(heading), -rules.hip_drop])
+        return np.stack([hip, hip + back])
 
     def _swing_to(
         self, name: str, lift_time: float, lift_position: np.ndarray, landing: ContactPhase

@@ -21,6 +21,14 @@ class FootholdRulesConfig(StrictModel):
             reach the foothold from the hip's reference position with the
             ground ``leg_clearance`` below it.
         hip_height: hip (thigh joint) height above the CoM [m] (Aliengo: 0.014).
+        hip_drop, hip_back: the leg test is made from the expected hip and
+            also from a hip this much lower and this much further back along
+            the heading [m] (the body sags under a load and lags its
+            reference; a calf of a leg reaching forward then comes down on the
+            edge behind its foot); 0, 0: the expected hip only.
+        measured_heading: the leg test's vertical plane (and a foothold's
+            shift off an edge) follows the measured base heading plus the
+            commanded turn until the foothold, not the commanded heading alone.
         leg_clearance: margin between the leg's links and the ground [m]
             (includes the links' half thickness).
         max_shift: largest move of a foothold off an edge [m] (0: footholds never move).
@@ -36,6 +44,9 @@ class FootholdRulesConfig(StrictModel):
     thigh_length: NonNegativeFloat = 0.25
     calf_length: NonNegativeFloat = 0.25
     hip_height: float = 0.014
+    hip_drop: NonNegativeFloat = 0.03
+    hip_back: NonNegativeFloat = 0.08
+    measured_heading: bool = True
     leg_clearance: NonNegativeFloat = 0.04
     max_shift: NonNegativeFloat = 0.15
     reuse_tolerance: NonNegativeFloat = 0.005
