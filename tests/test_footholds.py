@@ -112,3 +112,18 @@ def test_uniform_ground_rectangles():
     assert not heights.uniform(np.array([0.45, 0.0]), np.array([0.55, 0.2]))  # across its edge
     assert not heights.uniform(np.array([0.6, 0.9]), np.array([0.8, 1.1]))  # across its side
     assert not heights.uniform(np.array([0.0, 0.0]), np.array([EDGE, 0.2]))  # touching the edge
+
+
+def test_a_leg_test_from_several_hips_holds_for_each():
+    chooser = selector(reuse_tolerance=0.0)
+    xy = np.array([[EDGE + 0.08, 0.1], [EDGE + 0.12, 0.1], [EDGE + 0.2, 0.1]])  # on the step, past its edge
+    expected = np.array([EDGE + 0.03, 0.1, 0.3])  # a low hip behind the foot, climbing
+    lagging = expected + [-0.08, 0.0, -0.03]
+    one = chooser.valid_many(xy, foot_height=0.02, hip=expected, heading=0.0)
+    other = chooser.valid_many(xy, foot_height=0.02, hip=lagging, heading=0.0)
+    both = chooser.valid_many(xy, foot_height=0.02, hip=np.stack([expected, lagging]), heading=0.0)
+    np.testing.assert_array_equal(both, one & other)
+    assert one[0] and not other[0]  # the lagging hip's calf comes down on the edge behind the foot
+    for k, point in enumerate(xy):
+        assert chooser._valid_on_one_level(point, foot_height=0.02, hip=np.stack([expected, lagging]), heading=0.0,
+                                           level=None) <= both[k]

@@ -334,3 +334,32 @@ def test_stance_before_the_gait_starts_is_listed_in_any_window():
     assert gait.stance_intervals("FL", 0.0, 1.0) == [(-math.inf, pytest.approx(5.3))]
     assert gait.stance_intervals("FR", 0.0, 1.0) == [(-math.inf, pytest.approx(5.05))]
     np.testing.assert_allclose(gait.stance_intervals("FL", 4.0, 6.0), [(-math.inf, 5.3), (5.5, 5.8), (6.0, 6.3)])
+
+
+def test_a_swing_shape_is_kept_while_its_landing_point_stays_within_the_tolerance():
+    from layered_locomotion.config.scenario import PyramidStairsTerrain
+    from layered_locomotion.messages import ContactPhase
+
+    robot = FloatingMassRobot(mass=20.0, contacts=[ContactSpec(name=n, corners=[(0, 0, 0)]) for n in HIPS])
+    scenario = ScenarioConfig(terrain=PyramidStairsTerrain(rise=0.08, go=0.6, levels=2, top_size=0.6, center=(1.5, 0.0)))
+    context = BuildContext(robot=robot, scenario=scenario, base_dt=0.001, period_ticks=10, rng=np.random.default_rng(0))
+    planner = GaitPlannerConfig(forward_speed=0.3).build(context)
+    planner.reset(initial_state=quadruped_state())
+    assert planner.footholds.enabled and planner.config.footholds.reuse_tolerance == pytest.approx(0.005)
+    lift = np.array([0.55, 0.13, 0.0])  # lifting before the riser at x = 0.6, landing on the step
+
+    def landing(x):
+        return ContactPhase(1.2, 1.5, np.array([x, 0.13, 0.08]), np.eye(3))
+
+    first = planner._swing_to("FL", 1.0, lift, landing(0.75))
+    shape = planner._swing_shapes["FL"]
+    assert first.top > 0.08 + 0.05 - 1e-9  # over the step by the apex
+    near = planner._swing_to("FL", 1.0, lift, landing(0.753))
+    assert planner._swing_shapes["FL"] is shape  # kept: the same shape, to the new end point
+    np.testing.assert_allclose(near.sample(1.2).position, [0.753, 0.13, 0.08])
+    assert near.top == first.top
+    planner._swing_to("FL", 1.0, lift, landing(0.77))
+    assert planner._swing_shapes["FL"] is not shape  # moved 2 cm: found again
+    again = planner._swing_shapes["FL"]
+    planner._swing_to("FL", 1.05, lift, landing(0.77))
+    assert planner._swing_shapes["FL"] is not again  # another lift-off: another swing

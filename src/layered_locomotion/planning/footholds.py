@@ -122,11 +122,17 @@ class FootholdDecision:
         [rad] (what moves a point 1 m away by ``tolerance`` [m])."""
         if foot_height != self.foot_height or level != self.level or (hip is None) != (self.hip is None):
             return False
-        if np.max(np.abs(nominal - self.nominal)) > tolerance:
+        if abs(heading - self.heading) > tolerance:
             return False
-        if hip is not None and np.max(np.abs(np.asarray(hip) - self.hip)) > tolerance:
+        # Python floats: quicker than numpy for a few numbers.
+        if any(abs(a - b) > tolerance for a, b in zip(nominal.tolist(), self.nominal.tolist())):
             return False
-        return abs(heading - self.heading) <= tolerance
+        if hip is None:
+            return True
+        hip = np.asarray(hip, float)
+        return hip.shape == self.hip.shape and all(
+            abs(a - b) <= tolerance for a, b in zip(hip.ravel().tolist(), self.hip.ravel().tolist())
+        )
 
     def foothold(self, nominal: np.ndarray) -> np.ndarray:
         """The foothold (x, y) [m] for the nominal point ``nominal``: the

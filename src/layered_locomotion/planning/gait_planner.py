@@ -205,7 +205,7 @@ class GaitPlanner(TrajectoryPlanner):
         pitch = self._pitch
 
         provisional = reference(HeightProfile.constant(current_height))
-        velocity_error = (state.com_velocity - provisional.sample([time]).com_velocity[0])[:2]
+        velocity_error = state.com_velocity[:2] - provisional.horizontal_velocity(time)
         capture = config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2]) * velocity_error
 
         # How far the body is below its reference now (a load the controllers
@@ -226,13 +226,19 @@ class GaitPlanner(TrajectoryPlanner):
                 self._lift_off[name] = (time, np.array(state.contact_positions[name], float))
             placements = []
             swinging = not gait.in_stance(name, time)
-            for touchdown, lift_off in gait.stance_intervals(name, time, time + config.horizon_s):
+            intervals = gait.stance_intervals(name, time, time + config.horizon_s)
+            future = [(touchdown, lift_off) for touchdown, lift_off in intervals if touchdown > time]
+            # The reference CoM at mid-stance and at touchdown of every future placement, at once.
+            middles = [0.5 * (touchdown + lift_off) for touchdown, lift_off in future]
+            horizontal = provisional.horizontal([*middles, *(touchdown for touchdown, _ in future)]) if future else None
+            for touchdown, lift_off in intervals:
                 if touchdown <= time:
                     position = np.array(state.contact_positions[name], float)
                     rotation = yaw_rotation(self.heading(time))
                 else:
-                    middle = 0.5 * (touchdown + lift_off)
-                    com_xy, hip_xy = provisional.horizontal([middle, touchdown])
+                    index = len(placements) - (len(intervals) - len(future))
+                    middle = middles[index]
+                    com_xy, hip_xy = horizontal[index], horizontal[len(future) + index]
                     yaw = provisional.heading_at(middle)
                     xy = com_xy + yaw_rotation(yaw)[:2, :2] @ self._hips[name] + capture
                     if self.footholds.enabled:

@@ -139,6 +139,20 @@ class VelocityCommandTrajectory(ComTrajectory):
             xy += (1.0 - np.exp(-self.path_rate * tau))[:, None] * self.path_offset
         return xy
 
+    def horizontal_velocity(self, time: float) -> np.ndarray:
+        """CoM velocity x, y [m/s] at ``time``, (2,): :meth:`sample`'s, computed
+        the same way, without the rest of a reference."""
+        times = np.array([float(time)])
+        tau = np.maximum(times - self.start_time, 0.0)
+        moving = (times >= self.start_time).astype(float)
+        psi = self.heading + self.yaw_rate * tau
+        velocity = np.empty(2)
+        velocity[0] = (moving * (self.vx * np.cos(psi) - self.vy * np.sin(psi)))[0]
+        velocity[1] = (moving * (self.vx * np.sin(psi) + self.vy * np.cos(psi)))[0]
+        if self.path_offset is not None and self.path_rate > 0:
+            velocity += ((self.path_rate * np.exp(-self.path_rate * tau))[:, None] * self.path_offset)[0]
+        return velocity
+
     def sample(self, times: Sequence[float] | np.ndarray) -> CentroidalReference:
         times = np.atleast_1d(np.asarray(times, dtype=float))
         tau = np.maximum(times - self.start_time, 0.0)
