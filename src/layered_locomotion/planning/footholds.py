@@ -226,11 +226,11 @@ class FootholdSelector:
 
     def _leg_points(self, feet: np.ndarray, hip: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
         """(n,) within reach, and (n, samples, 3) points along the calf and the
-        thigh of each two-link leg from ``hip`` to ``feet`` (n, 3), knee backwards."""
+        thigh of each two-link leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3), knee backwards."""
         calf, thigh = self.calf_length, self.thigh_length
         forward = np.array([math.cos(heading), math.sin(heading)])
-        du = (hip[:2] - feet[:, :2]) @ forward
-        dw = hip[2] - feet[:, 2]
+        du = (hip[..., :2] - feet[:, :2]) @ forward
+        dw = hip[..., 2] - feet[:, 2]
         length = np.hypot(du, dw)
         reach = (length < calf + thigh) & (length > abs(calf - thigh))
         length = np.where(reach, length, 1.0)
@@ -249,7 +249,7 @@ class FootholdSelector:
         return reach, points
 
     def _legs_clear(self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray:
-        """(n,) booleans: each leg from ``hip`` to ``feet`` (n, 3) (standing on
+        """(n,) booleans: each leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3) (standing on
         ``ground`` (n,)) is within reach, and its calf and thigh (and their
         sides) stay ``leg_clearance`` above ground higher than the foot's, and
         ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot)."""
@@ -277,13 +277,13 @@ class FootholdSelector:
             return False
         lower, upper = xy - self.flat_radius, xy + self.flat_radius
         if hip is not None and self.calf_length > 0 and self.thigh_length > 0:
-            foot = np.array([[xy[0], xy[1], ground + foot_height]])
-            for one in np.atleast_2d(np.asarray(hip, float)):
-                reach, points = self._leg_points(foot, one, heading)
-                if not reach[0] or not np.all(ground + LINK_MARGIN <= points[0, :, 2]):
-                    return False
-                lower = np.minimum(lower, points[0, :, :2].min(axis=0) - LEG_HALF_WIDTH)
-                upper = np.maximum(upper, points[0, :, :2].max(axis=0) + LEG_HALF_WIDTH)
+            hips = np.atleast_2d(np.asarray(hip, float))
+            feet = np.repeat(np.array([[xy[0], xy[1], ground + foot_height]]), len(hips), axis=0)
+            reach, points = self._leg_points(feet, hips if len(hips) > 1 else hips[0], heading)
+            if not np.all(reach) or not np.all(ground + LINK_MARGIN <= points[..., 2]):
+                return False
+            lower = np.minimum(lower, points[..., :2].min(axis=(0, 1)) - LEG_HALF_WIDTH)
+            upper = np.maximum(upper, points[..., :2].max(axis=(0, 1)) + LEG_HALF_WIDTH)
         return self.heights.uniform(lower, upper)
 
     def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
@@ -304,9 +304,13 @@ class FootholdSelector:
         if hip is None:
             return ok
         feet = np.column_stack([xy, ground + foot_height])
-        for one in np.atleast_2d(np.asarray(hip, float)):  # every hip position given
-            ok &= self._legs_clear(feet, ground, one, heading)
-        return ok
+        hips = np.asarray(hip, float)
+        if hips.ndim == 1:
+            return ok & self._legs_clear(feet, ground, hips, heading)
+        # Every hip position given, each with every foothold: one (n k) batch.
+        count = len(hips)
+        clear = self._legs_clear(np.repeat(feet, count, axis=0), np.repeat(ground, count), np.tile(hips, (len(xy), 1)), heading)
+        return ok & np.all(clear.reshape(len(xy), count), axis=1)
 
     def select(
         self,
@@ -321,8 +325,9 @@ class FootholdSelector:
     ) -> np.ndarray:
         """The foothold (x, y) [m] for ``name``'s stance starting at ``touchdown``:
         ``nominal`` if valid, else the valid point nearest to it along the
-        heading (at most ``max_shift``), then sideways (``max_side_shift``); if none, the nearest
-        point on level ground (the leg test dropped); else ``nominal``.
+        heading (at most ``max_shift``), then sideways (``max_side_shift``); if none (and
+        ``hip`` gives several), the same with the leg test from the first hip only; if
+        none, the nearest point on level ground (the leg test dropped); else ``nominal``.
 
         With ``latch`` (the foot is swinging towards this foothold) the first
         choice's ground height is remembered and later calls for the same
@@ -340,7 +345,8 @@ class FootholdSelector:
             heading: the body's heading at the foothold [rad].
             foot_height: the contact point's height above the ground [m].
             hip: the hip's position at touchdown [m], (3,), or positions it
-                may take, (k, 3): the leg must be clear from each (``None``: no leg test).
+                may take, (k, 3), the expected one first: the leg must be clear
+                from each, or if no point is, from the first (``None``: no leg test).
         """
         nominal = np.asarray(nominal, float)[:2]
         if not self.enabled:
@@ -413,6 +419,8 @@ class FootholdSelector:
         across = np.array([-along[1], along[0]])
         candidates = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
         choice = search(hip)
+        if choice is None and hip is not None and np.ndim(hip) == 2 and len(hip) > 1:
+            choice = search(np.asarray(hip[0], float))  # none clear from every hip: from the expected one
         if choice is None:
             previous = self._choices.get(key)
             if previous is not None:

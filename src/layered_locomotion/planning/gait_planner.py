@@ -327,8 +327,10 @@ class GaitPlanner(TrajectoryPlanner):
         rules = self.config.footholds
         if rules.hip_drop == 0.0 and rules.hip_back == 0.0:
             return hip
-        back = np.array([-rules.hip_back * math.cos(heading), -rules.hip_back * math.sin(heading), -rules.hip_drop])
-        return np.stack([hip, hip + back])
+        x, y, z = hip.tolist()
+        return np.array(
+            [[x, y, z], [x - rules.hip_back * math.cos(heading), y - rules.hip_back * math.sin(heading), z - rules.hip_drop]]
+        )
 
     def _swing_to(
         self, name: str, lift_time: float, lift_position: np.ndarray, landing: ContactPhase
