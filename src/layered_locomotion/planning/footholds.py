@@ -35,6 +35,10 @@ LEG_HALF_WIDTH = 0.02
 LINK_MARGIN = 0.01
 """Least height [m] of a leg's links above the level the foot stands on."""
 
+SURE_MARGIN = 1e-9
+"""Extra margin [m] of the one-level shortcut's reach and height tests, so
+that rounding never makes it accept what the sampled test rejects."""
+
 EDGE_MARGIN = 1e-6
 """Distance [m] from a box's edge within which :meth:`GroundHeights.uniform` counts it as in a rectangle."""
 
@@ -59,6 +63,23 @@ class GroundHeights:
             self.top = np.array([c[2] + h[2] for c, h, _ in boxes])
             self._centre, self._half = 0.5 * (lower + upper), 0.5 * (upper - lower)
             self._lower, self._upper = lower, upper
+        # The same boxes as Python floats, for one point at a time.
+        self._level_boxes = [
+            (float(c[0]), float(c[1]), float(h[0]), float(h[1]), float(c[2] + h[2])) for c, h, _ in boxes
+        ]
+        self._rectangles = [
+            (float(c[0] - h[0]), float(c[1] - h[1]), float(c[0] + h[0]), float(c[1] + h[1])) for c, h, _ in boxes
+        ]
+
+    def at(self, x: float, y: float) -> float:
+        """The ground height [m] at one point: :class:`TerrainHeight`'s, on Python floats."""
+        if not self.level_only:
+            return self.terrain(x, y)
+        height = 0.0
+        for cx, cy, hx, hy, top in self._level_boxes:
+            if abs(x - cx) <= hx and abs(y - cy) <= hy:
+                height = max(height, top)
+        return height
 
     def uniform(self, lower: np.ndarray, upper: np.ndarray) -> bool:
         """The ground is one level on the rectangle [lower, upper] (x, y) [m]:
@@ -68,10 +89,13 @@ class GroundHeights:
             return True
         if not self.level_only:
             return False
-        lo, hi = lower - EDGE_MARGIN, upper + EDGE_MARGIN
-        misses = np.any((hi < self._lower) | (lo > self._upper), axis=1)
-        contains = np.all((self._lower < lo) & (hi < self._upper), axis=1)
-        return bool(np.all(misses | contains))
+        x0, y0 = float(lower[0]) - EDGE_MARGIN, float(lower[1]) - EDGE_MARGIN
+        x1, y1 = float(upper[0]) + EDGE_MARGIN, float(upper[1]) + EDGE_MARGIN
+        for bx0, by0, bx1, by1 in self._rectangles:
+            misses = x1 < bx0 or x0 > bx1 or y1 < by0 or y0 > by1
+            if not misses and not (bx0 < x0 and x1 < bx1 and by0 < y0 and y1 < by1):
+                return False
+        return True
 
     def __call__(self, x, y) -> np.ndarray:
         x, y = np.asarray(x, float), np.asarray(y, float)
@@ -270,21 +294,37 @@ class FootholdSelector:
     ) -> bool:
         """``True`` when the foothold ``xy`` passes :meth:`valid_many` (and is
         on ``level``, if given) because the ground is one level everywhere the
-        tests look (:meth:`GroundHeights.uniform`), and the leg is within reach
-        and above it; ``False`` when that does not settle it."""
-        ground = float(self.heights(xy[:1], xy[1:2])[0])
+        tests look (:meth:`GroundHeights.uniform` on a rectangle holding the
+        level test's ring and the legs' links with their sides), and every leg
+        is within reach and above it by ``SURE_MARGIN`` more than the test
+        asks; ``False`` when that does not settle it. On Python floats."""
+        x, y = float(xy[0]), float(xy[1])
+        ground = self.heights.at(x, y)
         if level is not None and not abs(ground - level) <= self.level_tolerance:
             return False
-        lower, upper = xy - self.flat_radius, xy + self.flat_radius
-        if hip is not None and self.calf_length > 0 and self.thigh_length > 0:
-            hips = np.atleast_2d(np.asarray(hip, float))
-            feet = np.repeat(np.array([[xy[0], xy[1], ground + foot_height]]), len(hips), axis=0)
-            reach, points = self._leg_points(feet, hips if len(hips) > 1 else hips[0], heading)
-            if not np.all(reach) or not np.all(ground + LINK_MARGIN <= points[..., 2]):
-                return False
-            lower = np.minimum(lower, points[..., :2].min(axis=(0, 1)) - LEG_HALF_WIDTH)
-            upper = np.maximum(upper, points[..., :2].max(axis=(0, 1)) + LEG_HALF_WIDTH)
-        return self.heights.uniform(lower, upper)
+        r = self.flat_radius
+        x0, y0, x1, y1 = x - r, y - r, x + r, y + r
+        calf, thigh = self.calf_length, self.thigh_length
+        if hip is not None and calf > 0 and thigh > 0:
+            c, s = math.cos(heading), math.sin(heading)
+            foot_z, lowest = ground + foot_height, ground + LINK_MARGIN + SURE_MARGIN
+            w = LEG_HALF_WIDTH
+            for hx, hy, hz in np.atleast_2d(hip).tolist():
+                du, dw = (hx - x) * c + (hy - y) * s, hz - foot_z
+                length = math.hypot(du, dw)
+                if not abs(calf - thigh) + SURE_MARGIN < length < calf + thigh - SURE_MARGIN:
+                    return False
+                eu, ew = du / length, dw / length
+                along = (calf * calf - thigh * thigh + length * length) / (2 * length)
+                off = math.sqrt(max(calf * calf - along * along, 0.0))
+                ku, kw = along * eu - off * ew, along * ew + off * eu  # behind the foot-hip line
+                kx, ky, kz = x + ku * c, y + ku * s, foot_z + kw
+                # The links' heights are linear along them: lowest at their sampled ends.
+                if min(foot_z + _CALF_SAMPLES[0] * kw, kz, hz) < lowest:
+                    return False
+                x0, x1 = min(x0, kx - w, hx - w, x - w), max(x1, kx + w, hx + w, x + w)
+                y0, y1 = min(y0, ky - w, hy - w, y - w), max(y1, ky + w, hy + w, y + w)
+        return self.heights.uniform(np.array([x0, y0]), np.array([x1, y1]))
 
     def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
         """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip`` (3,)."""
@@ -365,7 +405,8 @@ class FootholdSelector:
             if len(self._levels) > 256:
                 self._levels.clear()
                 self._choices.clear()
-            self._levels.setdefault(key, self.terrain(float(choice[0]), float(choice[1])))
+            if key not in self._levels:
+                self._levels[key] = self.heights.at(float(choice[0]), float(choice[1]))
             self._choices[key] = choice
         return choice
 

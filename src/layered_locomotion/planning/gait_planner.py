@@ -221,6 +221,7 @@ class GaitPlanner(TrajectoryPlanner):
         swings = {}
         planned_heights, grounds = [], {}
         self.footholds.forget_before(time)
+        ground_at = self.footholds.heights.at
         for name in self.corners:
             if gait.in_stance(name, time):
                 self._lift_off[name] = (time, np.array(state.contact_positions[name], float))
@@ -252,11 +253,11 @@ class GaitPlanner(TrajectoryPlanner):
                             hip=self._test_hips(self._hip_at(provisional, hip_xy, name, touchdown, sag), leg_yaw),
                             latch=swinging and not placements,  # the next foothold of a swinging foot
                         )
-                    position = np.array([xy[0], xy[1], self.terrain(xy[0], xy[1]) + self._clearance[name]])
+                    position = np.array([xy[0], xy[1], ground_at(float(xy[0]), float(xy[1])) + self._clearance[name]])
                     rotation = yaw_rotation(yaw)
                 if not placements:  # the foot's current or next placement
                     planned_heights.append(position[2])
-                    grounds[name] = self.terrain(float(position[0]), float(position[1]))
+                    grounds[name] = ground_at(float(position[0]), float(position[1]))
                 placements.append(ContactPhase(touchdown, lift_off, position, rotation))
             phases[name] = tuple(placements)
             if not gait.in_stance(name, time) and placements:
@@ -413,7 +414,7 @@ class GaitPlanner(TrajectoryPlanner):
         """The keyword arguments of :meth:`_clear_swing`'s choice for ``swing``
         (``own``: those ``swing`` was built with, returned when it is chosen)."""
         foot_height = self._clearance[name]
-        ends = [self.terrain(float(p[0]), float(p[1])) for p in (swing.start, swing.end)]
+        ends = [self.footholds.heights.at(float(p[0]), float(p[1])) for p in (swing.start, swing.end)]
         best, best_count = own, -1
         for shape, raise_by in self._swing_variants(swing):
             if shape is None:
