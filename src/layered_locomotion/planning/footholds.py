@@ -412,7 +412,7 @@ class FootholdSelector:
 
     def forget_before(self, time: float) -> None:
         """Drop what is kept for placements touching down before ``time`` [s]."""
-        limit = int(round(time * 1e6))
+        limit = round(time * 1e6)
         for kept in (self._decisions, self._levels, self._choices):
             for key in [key for key in kept if key[1] < limit]:
                 del kept[key]
@@ -426,15 +426,15 @@ class FootholdSelector:
         foot_height: float,
         hip: np.ndarray | None,
         level: float | None,
-    ) -> "FootholdDecision":
+    ) -> FootholdDecision:
         """The search of :meth:`select` for one placement, as a decision."""
-        inputs = dict(
-            nominal=nominal,
-            hip=None if hip is None else np.array(hip, float),
-            heading=heading,
-            foot_height=foot_height,
-            level=level,
-        )
+        inputs = {
+            "nominal": nominal,
+            "hip": None if hip is None else np.array(hip, float),
+            "heading": heading,
+            "foot_height": foot_height,
+            "level": level,
+        }
 
         def first_valid(candidates: np.ndarray, leg_hip: np.ndarray | None) -> np.ndarray | None:
             for begin in range(0, len(candidates), _CHUNK):  # nearest first, a few at a time
