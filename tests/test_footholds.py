@@ -51,6 +51,13 @@ def test_a_foothold_near_an_edge_is_moved_off_it_and_the_shift_kept_within_the_t
     assert chooser.decisions_made == 3  # the hip came down 1 cm: searched again
     select(chooser, far, hip=hip_over(nominal) + [0.0, 0.0, -0.01], touchdown=1.5)
     assert chooser.decisions_made == 4  # another placement: its own decision
+    hip = hip_over(nominal) + [0.0, 0.0, -0.01]
+    chooser.select("FL", 1.5, far, 0.004, foot_height=0.02, hip=hip)
+    assert chooser.decisions_made == 4  # turned by 0.004 rad: within the tolerance
+    chooser.select("FL", 1.5, far, 0.01, foot_height=0.02, hip=hip)
+    assert chooser.decisions_made == 5  # by 0.01 rad: searched again
+    chooser.select("FL", 1.5, far, 0.01, foot_height=0.03, hip=hip)
+    assert chooser.decisions_made == 6  # another foot height
 
 
 def test_the_latched_level_invalidates_the_decision():
