@@ -23,6 +23,7 @@ from one side of an edge to the other as the nominal point slides across it.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,6 +34,13 @@ LEG_HALF_WIDTH = 0.02
 
 LINK_MARGIN = 0.01
 """Least height [m] of a leg's links above the level the foot stands on."""
+
+SURE_MARGIN = 1e-9
+"""Extra margin [m] of the one-level shortcut's reach and height tests, so
+that rounding never makes it accept what the sampled test rejects."""
+
+EDGE_MARGIN = 1e-6
+"""Distance [m] from a box's edge within which :meth:`GroundHeights.uniform` counts it as in a rectangle."""
 
 _DIRECTIONS = np.array([[math.cos(a), math.sin(a)] for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False)])
 _RING = np.concatenate([_DIRECTIONS, 0.5 * _DIRECTIONS])  # level test: 8 directions, full and half radius
@@ -50,9 +58,44 @@ class GroundHeights:
         boxes = terrain.boxes
         self.level_only = all(pitch == 0.0 for _, _, pitch in boxes)
         if boxes and self.level_only:
-            self.lower = np.array([c[:2] - h[:2] for c, h, _ in boxes])
-            self.upper = np.array([c[:2] + h[:2] for c, h, _ in boxes])
+            lower = np.array([c[:2] - h[:2] for c, h, _ in boxes])
+            upper = np.array([c[:2] + h[:2] for c, h, _ in boxes])
             self.top = np.array([c[2] + h[2] for c, h, _ in boxes])
+            self._centre, self._half = 0.5 * (lower + upper), 0.5 * (upper - lower)
+            self._lower, self._upper = lower, upper
+        # The same boxes as Python floats, for one point at a time.
+        self._level_boxes = [
+            (float(c[0]), float(c[1]), float(h[0]), float(h[1]), float(c[2] + h[2])) for c, h, _ in boxes
+        ]
+        self._rectangles = [
+            (float(c[0] - h[0]), float(c[1] - h[1]), float(c[0] + h[0]), float(c[1] + h[1])) for c, h, _ in boxes
+        ]
+
+    def at(self, x: float, y: float) -> float:
+        """The ground height [m] at one point: :class:`TerrainHeight`'s, on Python floats."""
+        if not self.level_only:
+            return self.terrain(x, y)
+        height = 0.0
+        for cx, cy, hx, hy, top in self._level_boxes:
+            if abs(x - cx) <= hx and abs(y - cy) <= hy:
+                height = max(height, top)
+        return height
+
+    def uniform(self, lower: np.ndarray, upper: np.ndarray) -> bool:
+        """The ground is one level on the rectangle [lower, upper] (x, y) [m]:
+        no box's edge is in it or within ``EDGE_MARGIN`` of it (each box
+        contains it or misses it). ``False`` when unknown (pitched boxes)."""
+        if not self.terrain.boxes:
+            return True
+        if not self.level_only:
+            return False
+        x0, y0 = float(lower[0]) - EDGE_MARGIN, float(lower[1]) - EDGE_MARGIN
+        x1, y1 = float(upper[0]) + EDGE_MARGIN, float(upper[1]) + EDGE_MARGIN
+        for bx0, by0, bx1, by1 in self._rectangles:
+            misses = x1 < bx0 or x0 > bx1 or y1 < by0 or y0 > by1
+            if not misses and not (bx0 < x0 and x1 < bx1 and by0 < y0 and y1 < by1):
+                return False
+        return True
 
     def __call__(self, x, y) -> np.ndarray:
         x, y = np.asarray(x, float), np.asarray(y, float)
@@ -61,10 +104,68 @@ class GroundHeights:
         if not self.level_only:
             return np.vectorize(lambda a, b: self.terrain(float(a), float(b)))(x, y)
         px, py = x[..., None], y[..., None]
-        inside = (np.abs(px - 0.5 * (self.lower[:, 0] + self.upper[:, 0])) <= 0.5 * (self.upper[:, 0] - self.lower[:, 0])) & (
-            np.abs(py - 0.5 * (self.lower[:, 1] + self.upper[:, 1])) <= 0.5 * (self.upper[:, 1] - self.lower[:, 1])
-        )
+        inside = (np.abs(px - self._centre[:, 0]) <= self._half[:, 0]) & (np.abs(py - self._centre[:, 1]) <= self._half[:, 1])
         return np.max(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)
+
+
+@dataclass(frozen=True)
+class FootholdDecision:
+    """What :meth:`FootholdSelector.select` decided for one placement, and
+    the inputs it decided from.
+
+    Attributes:
+        nominal: the heuristic's foothold (x, y) [m].
+        hip: the hip at touchdown [m], (3,) or (k, 3) (``None``: no leg test).
+        heading: [rad]. foot_height: [m]. level: the latched ground height [m] or ``None``.
+        choice: the chosen foothold (x, y) [m]; ``None`` with ``fixed``.
+        fixed: a foothold [m] kept whatever the nominal point (the last choice
+            of a swing with no valid point on its level), or ``None``.
+    """
+
+    nominal: np.ndarray
+    hip: np.ndarray | None
+    heading: float
+    foot_height: float
+    level: float | None
+    choice: np.ndarray | None
+    fixed: np.ndarray | None
+
+    def holds_for(
+        self,
+        nominal: np.ndarray,
+        hip: np.ndarray | None,
+        heading: float,
+        *,
+        foot_height: float,
+        level: float | None,
+        tolerance: float,
+    ) -> bool:
+        """The decision stands for these inputs: the same foot height and
+        latched level, the nominal point and the hip within ``tolerance`` [m]
+        (largest coordinate difference), the heading within ``tolerance``
+        [rad] (what moves a point 1 m away by ``tolerance`` [m])."""
+        if foot_height != self.foot_height or level != self.level or (hip is None) != (self.hip is None):
+            return False
+        if abs(heading - self.heading) > tolerance:
+            return False
+        # Python floats: quicker than numpy for a few numbers.
+        if any(abs(a - b) > tolerance for a, b in zip(nominal.tolist(), self.nominal.tolist())):
+            return False
+        if hip is None:
+            return True
+        hip = np.asarray(hip, float)
+        return hip.shape == self.hip.shape and all(
+            abs(a - b) <= tolerance for a, b in zip(hip.ravel().tolist(), self.hip.ravel().tolist())
+        )
+
+    def foothold(self, nominal: np.ndarray) -> np.ndarray:
+        """The foothold (x, y) [m] for the nominal point ``nominal``: the
+        decided one for the same nominal point, else ``nominal`` plus the shift."""
+        if self.fixed is not None:
+            return self.fixed
+        if np.array_equal(nominal, self.nominal):
+            return self.choice
+        return nominal + (self.choice - self.nominal)
 
 
 class FootholdSelector:
@@ -76,6 +177,9 @@ class FootholdSelector:
         max_shift, max_side_shift, step: [m] (a zero leg length disables the
             leg test, ``max_shift = 0`` the adjustment; ``max_side_shift``
             ``None``: ``flat_radius``).
+        reuse_tolerance: a placement's decision is reused while its nominal
+            point and hip are within this [m] of those it was made with, and
+            its heading within this [rad] (0: only for the same inputs).
     """
 
     def __init__(
@@ -90,6 +194,7 @@ class FootholdSelector:
         max_shift: float,
         max_side_shift: float | None = None,
         step: float = 0.01,
+        reuse_tolerance: float = 0.0,
     ) -> None:
         self.terrain = terrain
         self.heights = GroundHeights(terrain)
@@ -97,8 +202,12 @@ class FootholdSelector:
         self.thigh_length, self.calf_length, self.leg_clearance = thigh_length, calf_length, leg_clearance
         self.max_shift, self.step = max_shift, step
         self.enabled = bool(terrain.boxes) and max_shift > 0
+        self.reuse_tolerance = reuse_tolerance
         self._levels: dict[tuple[str, int], float] = {}
         self._choices: dict[tuple[str, int], np.ndarray] = {}
+        self._decisions: dict[tuple[str, int], FootholdDecision] = {}
+        self.decisions_made = 0
+        """Searches run by :meth:`select` (the others reused a decision)."""
         def offsets(largest: float) -> np.ndarray:  # ±step, ±2 step, ... up to largest, nearest first
             steps = np.arange(self.step, largest + 1e-9, self.step)
             return np.ravel(np.column_stack([steps, -steps]))[:, None]
@@ -139,17 +248,13 @@ class FootholdSelector:
         ground = np.array([self.terrain(float(foot[0]), float(foot[1]))])
         return bool(self._legs_clear(foot[None], ground, np.asarray(hip, float), heading)[0])
 
-    def _legs_clear(self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray:
-        """(n,) booleans: each leg from ``hip`` to ``feet`` (n, 3) (standing on
-        ``ground`` (n,)) is within reach, and its calf and thigh (and their
-        sides) stay ``leg_clearance`` above ground higher than the foot's, and
-        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot)."""
+    def _leg_points(self, feet: np.ndarray, hip: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) within reach, and (n, samples, 3) points along the calf and the
+        thigh of each two-link leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3), knee backwards."""
         calf, thigh = self.calf_length, self.thigh_length
-        if calf <= 0 or thigh <= 0:
-            return np.ones(len(feet), bool)
         forward = np.array([math.cos(heading), math.sin(heading)])
-        du = (hip[:2] - feet[:, :2]) @ forward
-        dw = hip[2] - feet[:, 2]
+        du = (hip[..., :2] - feet[:, :2]) @ forward
+        dw = hip[..., 2] - feet[:, 2]
         length = np.hypot(du, dw)
         reach = (length < calf + thigh) & (length > abs(calf - thigh))
         length = np.where(reach, length, 1.0)
@@ -164,7 +269,18 @@ class FootholdSelector:
                 knees[:, None] + _THIGH_SAMPLES[None, :, None] * (hip - knees)[:, None],
             ],
             axis=1,
-        )  # (n, samples, 3)
+        )
+        return reach, points
+
+    def _legs_clear(self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray:
+        """(n,) booleans: each leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3) (standing on
+        ``ground`` (n,)) is within reach, and its calf and thigh (and their
+        sides) stay ``leg_clearance`` above ground higher than the foot's, and
+        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot)."""
+        if self.calf_length <= 0 or self.thigh_length <= 0:
+            return np.ones(len(feet), bool)
+        reach, points = self._leg_points(feet, hip, heading)  # (n, samples, 3)
+        forward = np.array([math.cos(heading), math.sin(heading)])
         side = LEG_HALF_WIDTH * np.array([-forward[1], forward[0]])
         offsets = np.array([[0.0, 0.0], side, -side])
         heights = self.heights(points[..., 0, None] + offsets[:, 0], points[..., 1, None] + offsets[:, 1])
@@ -173,15 +289,53 @@ class FootholdSelector:
         clear = np.all(heights + margin <= points[..., 2, None], axis=(1, 2))
         return reach & clear
 
+    def _valid_on_one_level(
+        self, xy: np.ndarray, *, foot_height: float, hip: np.ndarray | None, heading: float, level: float | None
+    ) -> bool:
+        """``True`` when the foothold ``xy`` passes :meth:`valid_many` (and is
+        on ``level``, if given) because the ground is one level everywhere the
+        tests look (:meth:`GroundHeights.uniform` on a rectangle holding the
+        level test's ring and the legs' links with their sides), and every leg
+        is within reach and above it by ``SURE_MARGIN`` more than the test
+        asks; ``False`` when that does not settle it. On Python floats."""
+        x, y = float(xy[0]), float(xy[1])
+        ground = self.heights.at(x, y)
+        if level is not None and not abs(ground - level) <= self.level_tolerance:
+            return False
+        r = self.flat_radius
+        x0, y0, x1, y1 = x - r, y - r, x + r, y + r
+        calf, thigh = self.calf_length, self.thigh_length
+        if hip is not None and calf > 0 and thigh > 0:
+            c, s = math.cos(heading), math.sin(heading)
+            foot_z, lowest = ground + foot_height, ground + LINK_MARGIN + SURE_MARGIN
+            w = LEG_HALF_WIDTH
+            for hx, hy, hz in np.atleast_2d(hip).tolist():
+                du, dw = (hx - x) * c + (hy - y) * s, hz - foot_z
+                length = math.hypot(du, dw)
+                if not abs(calf - thigh) + SURE_MARGIN < length < calf + thigh - SURE_MARGIN:
+                    return False
+                eu, ew = du / length, dw / length
+                along = (calf * calf - thigh * thigh + length * length) / (2 * length)
+                off = math.sqrt(max(calf * calf - along * along, 0.0))
+                ku, kw = along * eu - off * ew, along * ew + off * eu  # behind the foot-hip line
+                kx, ky, kz = x + ku * c, y + ku * s, foot_z + kw
+                # The links' heights are linear along them: lowest at their sampled ends.
+                if min(foot_z + _CALF_SAMPLES[0] * kw, kz, hz) < lowest:
+                    return False
+                x0, x1 = min(x0, kx - w, hx - w, x - w), max(x1, kx + w, hx + w, x + w)
+                y0, y1 = min(y0, ky - w, hy - w, y - w), max(y1, ky + w, hy + w, y + w)
+        return self.heights.uniform(np.array([x0, y0]), np.array([x1, y1]))
+
     def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
-        """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip``."""
+        """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip`` (3,)."""
         if not self.level(foot):
             return False
         return hip is None or self.leg_clear(foot, hip, heading)
 
     def valid_many(self, xy: np.ndarray, *, foot_height: float, hip: np.ndarray | None, heading: float) -> np.ndarray:
         """:meth:`valid` for the footholds at ``xy`` (n, 2), contact points at
-        ``foot_height`` above the ground: (n,) booleans, vectorised."""
+        ``foot_height`` above the ground: (n,) booleans, vectorised; ``hip``
+        (k, 3): the leg clear from each of k hip positions."""
         xy = np.atleast_2d(np.asarray(xy, float))
         ground = self.heights(xy[:, 0], xy[:, 1])
         ring = _RING * self.flat_radius
@@ -190,7 +344,13 @@ class FootholdSelector:
         if hip is None:
             return ok
         feet = np.column_stack([xy, ground + foot_height])
-        return ok & self._legs_clear(feet, ground, np.asarray(hip, float), heading)
+        hips = np.asarray(hip, float)
+        if hips.ndim == 1:
+            return ok & self._legs_clear(feet, ground, hips, heading)
+        # Every hip position given, each with every foothold: one (n k) batch.
+        count = len(hips)
+        clear = self._legs_clear(np.repeat(feet, count, axis=0), np.repeat(ground, count), np.tile(hips, (len(xy), 1)), heading)
+        return ok & np.all(clear.reshape(len(xy), count), axis=1)
 
     def select(
         self,
@@ -205,8 +365,9 @@ class FootholdSelector:
     ) -> np.ndarray:
         """The foothold (x, y) [m] for ``name``'s stance starting at ``touchdown``:
         ``nominal`` if valid, else the valid point nearest to it along the
-        heading (at most ``max_shift``), then sideways (``max_side_shift``); if none, the nearest
-        point on level ground (the leg test dropped); else ``nominal``.
+        heading (at most ``max_shift``), then sideways (``max_side_shift``); if none (and
+        ``hip`` gives several), the same with the leg test from the first hip only; if
+        none, the nearest point on level ground (the leg test dropped); else ``nominal``.
 
         With ``latch`` (the foot is swinging towards this foothold) the first
         choice's ground height is remembered and later calls for the same
@@ -214,22 +375,71 @@ class FootholdSelector:
         there (if none is valid there, the last choice stays): the target of a
         swing never flips to the other side of an edge.
 
+        The decision is kept for the placement (``name``, ``touchdown``) and
+        reused while its inputs stay within ``reuse_tolerance`` of those it
+        was made with (:class:`FootholdDecision`): the foothold is then
+        ``nominal`` plus the decided shift, following the nominal point.
+
         Args:
             nominal: the heuristic's foothold (x, y used) [m].
             heading: the body's heading at the foothold [rad].
             foot_height: the contact point's height above the ground [m].
-            hip: the hip's position at touchdown [m] (``None``: no leg test).
+            hip: the hip's position at touchdown [m], (3,), or positions it
+                may take, (k, 3), the expected one first: the leg must be clear
+                from each, or if no point is, from the first (``None``: no leg test).
         """
         nominal = np.asarray(nominal, float)[:2]
         if not self.enabled:
             return nominal
         key = (name, int(round(touchdown * 1e6)))
         level = self._levels.get(key)
+        decision = self._decisions.get(key)
+        if decision is None or not decision.holds_for(
+            nominal, hip, heading, foot_height=foot_height, level=level, tolerance=self.reuse_tolerance
+        ):
+            decision = self._decide(key, nominal, heading, foot_height=foot_height, hip=hip, level=level)
+            self._decisions[key] = decision
+            self.decisions_made += 1
+        choice = decision.foothold(nominal)
+        if latch:
+            if len(self._levels) > 256:
+                self._levels.clear()
+                self._choices.clear()
+            if key not in self._levels:
+                self._levels[key] = self.heights.at(float(choice[0]), float(choice[1]))
+            self._choices[key] = choice
+        return choice
 
-        def first_valid(candidates: np.ndarray) -> np.ndarray | None:
+    def forget_before(self, time: float) -> None:
+        """Drop what is kept for placements touching down before ``time`` [s]."""
+        limit = round(time * 1e6)
+        for kept in (self._decisions, self._levels, self._choices):
+            for key in [key for key in kept if key[1] < limit]:
+                del kept[key]
+
+    def _decide(
+        self,
+        key: tuple[str, int],
+        nominal: np.ndarray,
+        heading: float,
+        *,
+        foot_height: float,
+        hip: np.ndarray | None,
+        level: float | None,
+    ) -> FootholdDecision:
+        """The search of :meth:`select` for one placement, as a decision."""
+        inputs = {
+            "nominal": nominal,
+            "hip": None if hip is None else np.array(hip, float),
+            "heading": heading,
+            "foot_height": foot_height,
+            "level": level,
+        }
+
+        def first_valid(candidates: np.ndarray, leg_hip: np.ndarray | None) -> np.ndarray | None:
             for begin in range(0, len(candidates), _CHUNK):  # nearest first, a few at a time
                 chunk = candidates[begin : begin + _CHUNK]
-                ok = self.valid_many(chunk, foot_height=foot_height, hip=hip, heading=heading)
+                ok = self.valid_many(chunk, foot_height=foot_height, hip=leg_hip, heading=heading)
                 if level is not None:
                     ok &= np.abs(self.heights(chunk[:, 0], chunk[:, 1]) - level) <= self.level_tolerance
                 index = np.flatnonzero(ok)
@@ -237,36 +447,32 @@ class FootholdSelector:
                     return chunk[index[0]]
             return None
 
+        def search(leg_hip: np.ndarray | None) -> np.ndarray | None:
+            for group in candidates:
+                choice = first_valid(group, leg_hip)
+                if choice is not None:
+                    return choice
+            return None
+
+        if self._valid_on_one_level(nominal, foot_height=foot_height, hip=hip, heading=heading, level=level):
+            return FootholdDecision(**inputs, choice=nominal, fixed=None)  # what the search finds first
         along = np.array([math.cos(heading), math.sin(heading)])
         across = np.array([-along[1], along[0]])
         candidates = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
-        choice = None
-        for group in candidates:
-            choice = first_valid(group)
-            if choice is not None:
-                break
+        choice = search(hip)
+        if choice is None and hip is not None and np.ndim(hip) == 2 and len(hip) > 1:
+            choice = search(np.asarray(hip[0], float))  # none clear from every hip: from the expected one
         if choice is None:
             previous = self._choices.get(key)
             if previous is not None:
                 # Nothing valid on the latched level: keep the last choice for
                 # this swing rather than switching level mid-swing.
-                choice = previous
-            else:
-                # No foothold the leg reaches cleanly: at least level ground.
-                hip = None
-                for group in candidates:
-                    choice = first_valid(group)
-                    if choice is not None:
-                        break
+                return FootholdDecision(**inputs, choice=None, fixed=previous)
+            # No foothold the leg reaches cleanly: at least level ground.
+            choice = search(None)
         if choice is None:
             choice = nominal
-        if latch:
-            if len(self._levels) > 256:
-                self._levels.clear()
-                self._choices.clear()
-            self._levels.setdefault(key, self.terrain(float(choice[0]), float(choice[1])))
-            self._choices[key] = choice
-        return choice
+        return FootholdDecision(**inputs, choice=choice, fixed=None)
 
     def path_height(
         self, start: np.ndarray, end: np.ndarray, heading: float, *, behind: float = 0.0, samples: int = 16

@@ -21,9 +21,30 @@ class FootholdRulesConfig(StrictModel):
             reach the foothold from the hip's reference position with the
             ground ``leg_clearance`` below it.
         hip_height: hip (thigh joint) height above the CoM [m] (Aliengo: 0.014).
+        hip_drop, hip_back: the leg test is made from the expected hip and
+            also from a hip this much lower and this much further back along
+            the heading [m] (the body sags under a load and lags its
+            reference; a calf of a leg reaching forward then comes down on the
+            edge behind its foot); 0, 0: the expected hip only.
+        measured_heading: the leg test's vertical plane (and a foothold's
+            shift off an edge) follows the measured base heading plus the
+            commanded turn until the foothold, not the commanded heading alone.
+
+            Measured on Table I's 5-trial stairs grid (seed 0, both variants,
+            30 trials): with the defaults 18 trials ran without a fall and 18
+            crossed the pyramid (17 and 18 with ``reuse_tolerance=0``); with
+            ``hip_drop=0.03, hip_back=0.08, measured_heading=true`` 20 and
+            18, the main demo's mean CoM-z error then 6.6 mm against 5.8 mm;
+            ``measured_heading`` alone falls on the 12 cm pyramid of
+            tests/test_stairs.py.
         leg_clearance: margin between the leg's links and the ground [m]
             (includes the links' half thickness).
         max_shift: largest move of a foothold off an edge [m] (0: footholds never move).
+        reuse_tolerance: a future placement's foothold is searched once and
+            its shift off the nominal point kept while the nominal point and
+            the hip at touchdown stay within this [m] of where they were for
+            the search, and the heading within this [rad]; beyond, the search
+            is made again (0: a search at every planner call).
     """
 
     flat_radius: NonNegativeFloat = 0.06
@@ -31,8 +52,12 @@ class FootholdRulesConfig(StrictModel):
     thigh_length: NonNegativeFloat = 0.25
     calf_length: NonNegativeFloat = 0.25
     hip_height: float = 0.014
+    hip_drop: NonNegativeFloat = 0.0
+    hip_back: NonNegativeFloat = 0.0
+    measured_heading: bool = False
     leg_clearance: NonNegativeFloat = 0.04
     max_shift: NonNegativeFloat = 0.15
+    reuse_tolerance: NonNegativeFloat = 0.005
 
 
 class StepSwingConfig(StrictModel):
