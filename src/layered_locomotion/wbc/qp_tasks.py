@@ -387,7 +387,7 @@ class BaseOrientationTask(AccelerationTask):
         return self._objective(terms.base_angular_jacobian, desired - terms.base_angular_drift, slice(0, layout.nv))
 
 
-class FrameOrientationTask(AccelerationTask):
+class FrameOrientationTask(BaseOrientationTask):
     """A body frame's angular acceleration (world) towards
     ``Kp log(R* Rᵀ) + Kd (ω* − ω)``, with the base orientation's target
     ``R*``, ``ω*`` [rad/s]: e.g. a humanoid's torso kept upright at the
@@ -402,20 +402,6 @@ class FrameOrientationTask(AccelerationTask):
     def __init__(self, *, frame: str, weight: float, kp: float, kd: float) -> None:
         super().__init__(weight=weight, kp=kp, kd=kd)
         self.frame = frame
-        self._orientation = np.eye(3)
-        self._angular_velocity = np.zeros(3)
-
-    @property
-    def orientation(self) -> np.ndarray:
-        """Target orientation ``R*``, (3, 3)."""
-        return self._orientation
-
-    def set_target(self, *, orientation: np.ndarray, angular_velocity: np.ndarray) -> None:
-        """``orientation`` (3, 3) and ``angular_velocity`` [rad/s] (3,), world axes."""
-        self._orientation, self._angular_velocity = orientation, angular_velocity
-
-    def follow(self, references: TaskReferences) -> None:
-        self.set_target(orientation=references.base_orientation, angular_velocity=references.base_angular_velocity)
 
     def objective(self, terms, layout):
         frame = terms.oriented_frames[self.frame]
