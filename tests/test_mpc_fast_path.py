@@ -122,12 +122,16 @@ def test_declared_quadratic_forms_are_the_rows_curvature(problem):
     parameters.update(mpc.extra_parameters(state, reference, time=time))
     p = mpc.nlp.pack_parameters(parameters)
     x = mpc.initial_guess(parameters, time=time) + 0.01 * np.random.default_rng(0).standard_normal(mpc.nlp.n_x)
-    jacobian = dense._form_jacobian(x, p)[0]
+    # y is affine in the variables for V̇: its Jacobian is the per-solve one,
+    # the same at any point.
+    jacobian = dense._form_jacobians[0](x, p)[0].copy()
+    np.testing.assert_array_equal(dense._form_jacobians[0](np.zeros_like(x), p)[0], jacobian)
     checked = 0
     for index, row in enumerate(dense._g_nl):
         if index not in dense._forms or row not in mpc.nlp.family_rows["lyapunov_decrease"]:
             continue
-        offset, form = dense._forms[index]
+        group, offset, form = dense._forms[index]
+        assert group == 0
         block = jacobian[offset: offset + form.shape[0]]
         exact = casadi.Function("h", [problem_data["x"], problem_data["p"]],
                                 [casadi.hessian(problem_data["g"][int(row)], problem_data["x"])[0]])

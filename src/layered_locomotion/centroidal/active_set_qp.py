@@ -97,13 +97,19 @@ class ActiveSetQp(QpBackend):
         start = self._previous if self.use_warm_start and self._previous else self._pushed_bounds(g, a, lba, uba)
         status, iterations = solver.run(start, max_iterations=self.max_iterations)
         lam = np.zeros(self.m)
-        for (row, side), u in zip(solver.active, solver.u):
-            lam[row] = -u if side == LOWER else u
+        rows, sides = _split(solver.active)
+        lam[rows] = np.where(sides == LOWER, -solver.u, solver.u)
         if status == "solved":
             self._previous = [(row, side) for row, side in solver.active if not self.equality[row]]
         else:
             self._previous = []
         return QpResult(x=solver.d, lam_a=lam, success=status == "solved", status=status, iterations=iterations)
+
+
+def _split(rows: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """``(row, side)`` pairs as an array of rows and one of sides."""
+    pairs = np.array(rows, dtype=np.intp).reshape(-1, 2)
+    return pairs[:, 0], pairs[:, 1]
 
 
 class _GoldfarbIdnani:
@@ -189,8 +195,10 @@ class _GoldfarbIdnani:
             self._refactor()
             self.d = -self._hinv_g
             return True
-        normals = np.array([self._normal(r, s) for r, s in rows]).T
-        bounds = np.array([self._bound(r, s) for r, s in rows])
+        indices, sides = _split(rows)
+        upper = sides == UPPER
+        normals = self.a[indices].T * np.where(upper, -1.0, 1.0)
+        bounds = np.where(upper, -self.uba[indices], self.lba[indices])
         self.columns = self._lower_solve(normals)
         if not self._refactor():
             self.columns = np.zeros((len(self.d), 0))
@@ -205,7 +213,7 @@ class _GoldfarbIdnani:
         return True
 
     def _warm_start(self, rows: list[tuple[int, int]]) -> None:
-        equalities = [(r, LOWER) for r in np.flatnonzero(self.equality)]
+        equalities = [(int(r), LOWER) for r in np.flatnonzero(self.equality)]
         candidates = equalities + [(r, s) for r, s in rows if not self.equality[r]]
         while True:
             if not self._equality_minimiser(candidates):
@@ -213,8 +221,7 @@ class _GoldfarbIdnani:
                 if not self._equality_minimiser(candidates):
                     raise np.linalg.LinAlgError("dependent equality rows")
                 return
-            inequality = np.array([not self.equality[r] for r, _ in self.active], bool)
-            wrong = inequality & (self.u < 0)
+            wrong = ~self.equality[_split(self.active)[0]] & (self.u < 0)
             if not np.any(wrong):
                 return
             # Drop every row of the wrong sign at once (each one found later

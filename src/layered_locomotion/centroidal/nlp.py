@@ -292,9 +292,9 @@ class CompiledNlp:
         self.family_rows = {family: np.flatnonzero(families == family) for family in dict.fromkeys(families)}
         self.output_names = list(outputs)
         # One evaluation gives the cost, the constraints and the outputs at a point.
-        from layered_locomotion.centroidal.dense_qp import Buffered
+        from layered_locomotion.centroidal.dense_qp import Buffered, sx_function
 
-        self._check = Buffered(casadi.Function(
+        self._check = Buffered(sx_function(
             f"{name}_check", [problem["x"], problem["p"]],
             [problem["f"], casadi.densify(problem["g"]), *[casadi.densify(casadi.vec(e)) for e in outputs.values()]],
         ))

@@ -144,9 +144,9 @@ class SqpSolver:
             self._qp = backend.create(shape, name=name, options=settings.qp_options)
             self._lam_qp = np.zeros(layout.n_rows)
             return
-        options: dict[str, Any] = {}
+        options: dict[str, Any] = {"cse": True}
         if settings.jit:
-            options = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
+            options = {**options, "jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
         try:
             self._cost_constraints = casadi.Function(f"{name}_fg", [x, p], [f, g], options)
         except RuntimeError as error:
