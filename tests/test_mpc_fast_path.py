@@ -140,6 +140,29 @@ def test_declared_quadratic_forms_are_the_rows_curvature(problem):
     assert checked == 3  # knots 1..3 (knot 0's row is linear in the variables)
 
 
+def test_merged_subexpressions_give_the_same_bits():
+    # sx_function's cse only shares identical operations: on the stable
+    # problem's constraints, their Jacobian and the Lagrangian's Hessian it
+    # must give exactly the plain Function's values, with fewer instructions.
+    from layered_locomotion.centroidal.dense_qp import Buffered, sx_function
+
+    mpc = build_reduced_mpc("stable", horizon_knots=4, **FAST)
+    problem = mpc.nlp.problem
+    x, p, g = problem["x"], problem["p"], problem["g"]
+    multipliers = casadi.SX.sym("lam", g.shape[0])
+    outputs = [casadi.densify(g), casadi.densify(casadi.jacobian(g, x)),
+               casadi.densify(casadi.hessian(problem["f"] + casadi.dot(multipliers, g), x)[0])]
+    plain = Buffered(casadi.Function("plain", [x, p, multipliers], outputs))
+    merged = Buffered(sx_function("merged", [x, p, multipliers], outputs))
+    assert merged.function.n_instructions() < plain.function.n_instructions()
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        arguments = [rng.standard_normal(plain.function.nnz_in(i)) for i in range(3)]
+        expected = [value.copy() for value in plain(*arguments)]
+        for value, reference in zip(merged(*arguments), expected):
+            np.testing.assert_array_equal(value, reference)
+
+
 def test_dense_gradient_matches_finite_differences(problem):
     mpc = build_reduced_mpc("stable", horizon_knots=4, **FAST)
     dense = mpc.nlp.sqp._dense
