@@ -3,12 +3,22 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Protocol, Sequence
 
 import numpy as np
 
 from layered_locomotion.exceptions import InfeasibleRequestError
 from layered_locomotion.messages import GRAVITY, CentroidalReference, ComTrajectory
+
+
+class HeadingPath(Protocol):
+    """A base heading over time (e.g. :class:`~layered_locomotion.planning.walk_pattern.FootstepHeading`)."""
+
+    def heading_at(self, time: float) -> float:
+        """Heading at ``time`` [s] [rad]."""
+
+    def yaw_rate_at(self, time: float) -> float:
+        """Yaw rate at ``time`` [s] [rad/s]."""
 
 
 class LipmComTrajectory(ComTrajectory):
@@ -37,7 +47,8 @@ class LipmComTrajectory(ComTrajectory):
             z ignored); ``None``: at rest. The first ZMP point is moved to
             give it.
         height: pendulum height [m] (CoM above the ZMP's ground).
-        heading: base heading the plan asks for [rad], or ``None``.
+        heading: base heading the plan asks for [rad], a
+            :class:`HeadingPath` (heading and yaw rate over time), or ``None``.
     """
 
     def __init__(
@@ -47,7 +58,7 @@ class LipmComTrajectory(ComTrajectory):
         zmp_points: Sequence[Sequence[float]] | np.ndarray,
         initial_com: np.ndarray,
         height: float,
-        heading: float | None = None,
+        heading: float | HeadingPath | None = None,
         initial_velocity: np.ndarray | None = None,
     ) -> None:
         times = np.asarray(zmp_times, dtype=float)
@@ -150,4 +161,11 @@ class LipmComTrajectory(ComTrajectory):
         )
 
     def heading_at(self, time: float) -> float | None:
-        return self._heading
+        if self._heading is None or isinstance(self._heading, (int, float)):
+            return self._heading
+        return self._heading.heading_at(time)
+
+    def yaw_rate_at(self, time: float) -> float:
+        if self._heading is None or isinstance(self._heading, (int, float)):
+            return super().yaw_rate_at(time)
+        return self._heading.yaw_rate_at(time)

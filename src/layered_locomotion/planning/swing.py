@@ -6,10 +6,10 @@ import numpy as np
 
 from layered_locomotion.messages import FootTrajectory, SwingSample
 
-__all__ = ["ShiftedSwing", "SwingSample", "SwingTrajectory"]
+__all__ = ["ShiftedSwing", "SwingSample", "SwingTrajectory", "quintic_blend"]
 
 
-def _blend(s: float) -> tuple[float, float, float]:
+def quintic_blend(s: float) -> tuple[float, float, float]:
     """Quintic 0 -> 1 on s in [0, 1] with zero slope and curvature at both ends:
     value and its first two derivatives with respect to s."""
     s = min(max(s, 0.0), 1.0)
@@ -104,7 +104,7 @@ class SwingTrajectory(FootTrajectory):
 
     def sample(self, time: float) -> SwingSample:
         duration = self.end_time - self.start_time
-        value, first, second = _blend((time - self.start_time - self._move_start) / self._move_time)
+        value, first, second = quintic_blend((time - self.start_time - self._move_start) / self._move_time)
         delta = self.end - self.start
         position = self.start + value * delta
         velocity = first / self._move_time * delta
@@ -145,7 +145,7 @@ class ShiftedSwing(FootTrajectory):
     def sample(self, time: float) -> SwingSample:
         position, velocity, acceleration = self.base.sample(time)
         duration = self.end_time - self.start_time
-        value, first, second = _blend((time - self.start_time) / duration)
+        value, first, second = quintic_blend((time - self.start_time) / duration)
         inside = self.start_time <= time <= self.end_time
         return SwingSample(
             position + value * self.offset,

@@ -1,4 +1,5 @@
-"""Planner of a straight biped walk: footsteps, flat-foot swings and an LIPM CoM reference."""
+"""Planner of a biped walk (straight, turning or onto listed footsteps):
+footsteps, flat-foot swings and an LIPM CoM reference."""
 
 from __future__ import annotations
 
@@ -18,20 +19,24 @@ from layered_locomotion.planning.gait_planner import base_heading
 from layered_locomotion.planning.lipm import LipmComTrajectory
 from layered_locomotion.planning.swing import ShiftedSwing
 from layered_locomotion.planning.walk_metrics import walking_summary
-from layered_locomotion.planning.walk_pattern import WalkPattern, straight_walk
-from layered_locomotion.planning.walk_planner_config import WalkPlannerConfig
+from layered_locomotion.planning.walk_pattern import Foothold, WalkPattern, feet_sides, straight_walk, walk_through
+from layered_locomotion.planning.walk_planner_config import FootstepEntry, WalkPlannerConfig, step_problem
+from layered_locomotion.rotations import yaw_rotation
 
 
 class WalkPlanner(TrajectoryPlanner):
     """See :class:`WalkPlannerConfig`. The whole walk is planned at reset from
     the measured feet, CoM and base heading: the contact plan (stance phases
-    at the footsteps, feet at the heading's yaw), one swing per step
+    at the footsteps, each sole at its footstep's yaw), one swing per step
     (:class:`~layered_locomotion.planning.swing.SwingTrajectory`: C2, zero
     velocity at lift-off and touchdown, ``swing_apex`` high) and the CoM of a
     linear inverted pendulum over the ZMP path of the footsteps
     (:class:`~layered_locomotion.planning.lipm.LipmComTrajectory`), at the
-    heading. Each call hands the swing of every foot that is in the air or
-    lifts next, after moving footsteps when ``step_adjustment`` asks."""
+    heading that follows the feet
+    (:class:`~layered_locomotion.planning.walk_pattern.FootstepHeading`).
+    Each call hands the swing of every foot that is in the air or lifts
+    next, after moving footsteps when ``step_adjustment`` asks. Subclasses
+    may plan the CoM otherwise (:meth:`_com_reference`)."""
 
     def __init__(self, config: WalkPlannerConfig, context: BuildContext) -> None:
         self.config = config
@@ -53,29 +58,55 @@ class WalkPlanner(TrajectoryPlanner):
         if config.com_height is not None:
             com[2] = feet_height + config.com_height
         heading = base_heading(initial_state)
-        self.pattern = straight_walk(
-            feet,
-            heading=heading,
-            step_length=config.step_length,
-            steps=config.steps,
-            first_swing=config.first_swing,
-            start_time=config.start_time,
-            swing_duration=config.swing_duration,
-            double_support_s=config.double_support_s,
-            shift_s=config.shift_s,
-            zmp_inset=config.zmp_inset,
-        )
-        self.com_trajectory = LipmComTrajectory(
-            zmp_times=self.pattern.zmp_times,
-            zmp_points=self.pattern.zmp_points,
-            initial_com=com,
-            height=float(com[2]) - feet_height,
-            heading=heading,
-        )
+        self.pattern = self._plan_pattern(feet, heading)
+        self.com_trajectory = self._com_reference(com, height=float(com[2]) - feet_height)
         self.adjustments = 0
         self._adjusted: set[int] = set()  # steps adjusted once already (a step moves at most once)
         self._use_pattern(self.pattern.swings(apex=config.swing_apex))
         self._output = PlannerOutput(tick=0, contact_plan=self.contact_plan, com_trajectory=self.com_trajectory)
+
+    def _plan_pattern(self, feet: dict[str, np.ndarray], heading: float) -> WalkPattern:
+        """The walk from the feet at reset [m] and the base heading [rad]."""
+        config = self.config
+        timing = {"start_time": config.start_time, "swing_duration": config.swing_duration,
+                  "double_support_s": config.double_support_s, "shift_s": config.shift_s,
+                  "zmp_inset": config.zmp_inset}
+        if config.footsteps is None:
+            return straight_walk(feet, heading=heading, step_length=config.step_length, step_yaw=config.step_yaw,
+                                 steps=config.steps, first_swing=config.first_swing, **timing)
+        return walk_through(feet, self._listed_footholds(feet, heading), heading=heading, **timing)
+
+    def _listed_footholds(self, feet: dict[str, np.ndarray], heading: float) -> list[Foothold]:
+        """``footsteps`` in the world: the start frame is the feet's midpoint
+        at reset along ``heading`` [rad]; each foot keeps its height. The first
+        step is checked against the foot it stands on (the others were at validation)."""
+        sides = dict(zip(("left", "right"), feet_sides(feet, heading=heading)))
+        middle = 0.5 * sum(feet.values())
+        rotation = yaw_rotation(heading)
+        first = self.config.footsteps[0]
+        stance_side = "right" if first.foot == "left" else "left"
+        x, y, _ = rotation.T @ (feet[sides[stance_side]] - middle)
+        problem = step_problem(first, FootstepEntry(foot=stance_side, x=x, y=y), **self.config.step_limits())
+        if problem is not None:
+            raise ConfigError(f"{problem} (where it stands at reset)", path="planner.footsteps[0]")
+        footholds = []
+        for entry in self.config.footsteps:
+            name = sides[entry.foot]
+            position = middle + rotation @ np.array([entry.x, entry.y, 0.0])
+            position[2] = feet[name][2]
+            footholds.append(Foothold(name, position, heading + entry.yaw))
+        return footholds
+
+    def _com_reference(self, com: np.ndarray, *, height: float):
+        """The CoM reference of ``self.pattern`` from the CoM at reset [m]
+        (its height above the feet ``height`` [m]): the LIPM over the ZMP path."""
+        return LipmComTrajectory(
+            zmp_times=self.pattern.zmp_times,
+            zmp_points=self.pattern.zmp_points,
+            initial_com=com,
+            height=height,
+            heading=self.pattern.heading_path(),
+        )
 
     def _use_pattern(self, swings) -> None:
         """Contact plan and swings (one per step of ``self.pattern``) in effect."""
@@ -115,7 +146,7 @@ class WalkPlanner(TrajectoryPlanner):
             initial_com=np.array([com[0], com[1], reference.initial_com[2]]),
             initial_velocity=com_velocity,
             height=-GRAVITY[2] / omega**2,
-            heading=reference.heading_at(time),
+            heading=self.pattern.heading_path(),
         )
         self._adjusted.add(index)
         self.adjustments += 1
@@ -128,7 +159,7 @@ class WalkPlanner(TrajectoryPlanner):
         shift = shift * min(1.0, config.max_adjustment / float(np.linalg.norm(shift)))
         other = next(n for n in self.corners if n != step.contact)
         stance = self.contact_plan.current_or_next_phase(other, time).position
-        left_axis = pattern.left_axis[:2]
+        left_axis = pattern.foot_left_axis(other, time)[:2]
         side = 1.0 if step.contact == pattern.left else -1.0
         width = side * float(left_axis @ (step.end[:2] + shift - stance[:2]))
         if width < config.min_step_width:
