@@ -1,4 +1,4 @@
-"""The straight-walk planner: footsteps, flat-foot swings, LIPM CoM reference."""
+"""The walk planner: footsteps (straight, turning, listed), flat-foot swings, LIPM CoM reference."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from pydantic import ValidationError
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import ContactSpec, FloatingMassRobot
 from layered_locomotion.config.scenario import ScenarioConfig
+from layered_locomotion.config.stack import load_config
 from layered_locomotion.exceptions import ConfigError
 from layered_locomotion.messages import CentroidalState, RobotState
-from layered_locomotion.config.stack import load_config
 from layered_locomotion.planning.lipm import LipmComTrajectory
 from layered_locomotion.planning.walk_planner_config import WalkPlannerConfig
 from layered_locomotion.rotations import yaw_rotation
