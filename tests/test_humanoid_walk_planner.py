@@ -227,7 +227,7 @@ def test_step_adjustment_keeps_the_feet_apart():
 def arc_frames(*, heading: float, step_length: float, step_yaw: float, count: int) -> list[tuple[np.ndarray, float]]:
     """The walk's frame (position of the feet's midpoint, yaw) after 0..count moves along the arc."""
     frames = [(np.zeros(3), heading)]
-    for k in range(count):
+    for _ in range(count):
         position, yaw = frames[-1]
         chord = yaw + 0.5 * step_yaw
         frames.append((position + step_length * np.array([math.cos(chord), math.sin(chord), 0.0]), yaw + step_yaw))
