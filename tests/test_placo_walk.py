@@ -167,3 +167,17 @@ def test_three_second_g1_walk_on_placos_com_stays_up_and_completes_its_steps():
     rows = slice(100, None)
     np.testing.assert_allclose(log["com_reference"][rows],
                                stack.planner.com_trajectory.sample(log["time"][rows]).com_position, atol=1e-12)
+
+
+def test_placo_walks_onto_a_step_list():
+    footsteps = [{"foot": "left", "x": 0.1, "y": 0.13, "yaw": 0.1}, {"foot": "right", "x": 0.25, "y": -0.1, "yaw": 0.2},
+                 {"foot": "left", "x": 0.3, "y": 0.16, "yaw": 0.2}]
+    options = {"swing_duration": 0.5, "double_support_s": 0.2, "footsteps": footsteps}
+    placo_planner = build(PlacoWalkPlannerConfig(**options))
+    walk_planner = build(WalkPlannerConfig(**options))
+    for a, b in zip(placo_planner.pattern.steps, walk_planner.pattern.steps, strict=True):
+        np.testing.assert_array_equal(a.end, b.end)
+    last = placo_planner.pattern.steps[-1]
+    end = placo_planner.com_trajectory.sample([last.touchdown_time + 2.0]).com_position[0, :2]
+    np.testing.assert_allclose(end, 0.5 * (last.end + placo_planner.pattern.steps[-2].end)[:2], atol=1e-3)
+    assert placo_planner.com_trajectory.heading_at(last.touchdown_time) == pytest.approx(0.2)

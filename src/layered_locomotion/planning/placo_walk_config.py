@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import math
+from fractions import Fraction
 from typing import Literal
 
 from pydantic import NonNegativeFloat, PositiveFloat, model_validator
@@ -38,10 +38,14 @@ class PlacoWalkPlannerConfig(WalkPlannerConfig):
     zmp_margin: NonNegativeFloat = 0.005
     zmp_reference_weight: PositiveFloat = 0.1
 
+    def knots_in(self, duration: float) -> Fraction:
+        """``duration`` [s] in knots, exactly (floats read as their shortest decimal)."""
+        return Fraction(str(duration)) / Fraction(str(self.knot_dt))
+
     @property
     def single_support_timesteps(self) -> int:
-        """Knots per single support (``swing_duration / knot_dt``, a whole number by validation)."""
-        return int(round(self.swing_duration / self.knot_dt))
+        """Knots per single support (``swing_duration / knot_dt``, whole by validation)."""
+        return int(self.knots_in(self.swing_duration))
 
     @model_validator(mode="after")
     def _no_step_adjustment(self) -> "PlacoWalkPlannerConfig":
@@ -52,13 +56,13 @@ class PlacoWalkPlannerConfig(WalkPlannerConfig):
     @model_validator(mode="after")
     def _whole_knots(self) -> "PlacoWalkPlannerConfig":
         for name, least in (("swing_duration", 1), ("double_support_s", 2), ("shift_s", 2)):
-            knots = getattr(self, name) / self.knot_dt
-            if not math.isclose(knots, round(knots), rel_tol=0.0, abs_tol=1e-9):
+            knots = self.knots_in(getattr(self, name))
+            if knots.denominator != 1:
                 raise ValueError(
-                    f"{name} = {getattr(self, name)} s is {knots:.3f} knots of knot_dt = {self.knot_dt} s: "
+                    f"{name} = {getattr(self, name)} s is {float(knots):.3f} knots of knot_dt = {self.knot_dt} s: "
                     "placo would round it, so the walk's timings would drift; make it a whole number of knots"
                 )
-            if knots < least - 1e-9:
+            if knots < least:
                 raise ValueError(f"{name} = {getattr(self, name)} s is under {least} knots of knot_dt = {self.knot_dt} s")
         return self
 
