@@ -172,13 +172,51 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     return 0
 
 
+HUMANOID_OPTIONS = ("robot", "scenarios", "video")
+HUMANOID_SHARED = ("quiet", "no_plots", "allow_dirty")  # table1's, which the humanoid experiment takes too
+
+
+def _cmd_humanoid(args: argparse.Namespace) -> int:
+    from layered_locomotion.experiments.humanoid import SCENARIOS, VARIANTS, run_humanoid
+
+    given = [name for name in TABLE1_ONLY if name not in HUMANOID_SHARED and getattr(args, name) not in (None, False, [])]
+    if given or args.cases:
+        flags = ", ".join("--" + name.replace("_", "-") for name in [*given, *(["cases"] if args.cases else [])])
+        raise LayeredLocomotionError(f"{flags}: not an option of `experiment humanoid`")
+
+    def _split(text: str | None, default: tuple[str, ...]) -> tuple[str, ...]:
+        return tuple(part.strip() for part in text.split(",") if part.strip()) if text else default
+
+    out_dir = Path(args.out)
+    run_humanoid(
+        out_dir,
+        robot=args.robot or "ergocub",
+        variants=_split(args.variants, VARIANTS),
+        scenarios=_split(args.scenarios, tuple(SCENARIOS)),
+        overrides={"nominal": tuple(args.set_nominal), "stable": tuple(args.set_stable)},
+        workers=args.workers,
+        plots=not args.no_plots,
+        video=bool(args.video),
+        quiet=bool(args.quiet),
+        allow_dirty=bool(args.allow_dirty),
+    )
+    print(f"results written to {out_dir}/", file=sys.stderr)
+    return 0
+
+
 def _cmd_experiment(args: argparse.Namespace) -> int:
     if args.name == "table1":
+        given = [name for name in HUMANOID_OPTIONS if getattr(args, name) not in (None, False, [])]
+        if given:
+            raise LayeredLocomotionError(
+                f"{', '.join('--' + name for name in given)}: only for `experiment humanoid`")
         return _cmd_table1(args)
-    given = [name for name in TABLE1_ONLY if getattr(args, name) not in (None, False, [])]
+    if args.name == "humanoid":
+        return _cmd_humanoid(args)
+    given = [name for name in (*TABLE1_ONLY, *HUMANOID_OPTIONS) if getattr(args, name) not in (None, False, [])]
     if given:
         flags = ", ".join("--" + name.replace("_", "-") for name in given)
-        raise LayeredLocomotionError(f"{flags}: only for `experiment table1`")
+        raise LayeredLocomotionError(f"{flags}: only for `experiment table1` or `experiment humanoid`")
     out_dir = Path(args.out)
     overrides = {"nominal": tuple(args.set_nominal), "stable": tuple(args.set_stable)}
     if args.name == "fig1":
@@ -222,10 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     plugins.set_defaults(handler=_cmd_plugins)
 
     experiment = commands.add_parser("experiment", help="run one of the paper's experiments")
-    experiment.add_argument("name", choices=["fig1", "adaptation", "table1"])
+    experiment.add_argument("name", choices=["fig1", "adaptation", "table1", "humanoid"])
     experiment.add_argument("--out", required=True, help="output directory")
     experiment.add_argument("--variants", default=None,
-                            help="comma-separated variants (default: fig1 and table1 nominal,stable; "
+                            help="comma-separated variants (default: fig1, table1 and humanoid nominal,stable; "
                                  "adaptation nominal,stable,stable_predict_estimate)")
     experiment.add_argument("--cases", default=None, help="fig1 cases, e.g. a,b,c")
     experiment.add_argument("--workers", type=int, default=2, help="worker processes")
@@ -250,10 +288,17 @@ def build_parser() -> argparse.ArgumentParser:
                         help="local worker processes (default) or dask.distributed (needs the [dask] extra)")
     table1.add_argument("--scheduler-address", default=None, metavar="tcp://HOST:PORT",
                         help="Dask scheduler; without it --executor dask starts a LocalCluster of --workers")
-    table1.add_argument("--quiet", action="store_true", help="no progress bar, no table")
-    table1.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    table1.add_argument("--quiet", action="store_true", help="no progress bar, no table (table1 and humanoid)")
+    table1.add_argument("--no-plots", action="store_true", help="skip the PNG plots (table1 and humanoid)")
     table1.add_argument("--allow-dirty", action="store_true",
-                        help="run from a checkout with uncommitted changes (recorded in campaign.json)")
+                        help="run from a checkout with uncommitted changes (recorded in campaign.json, or "
+                             "humanoid's results.json; table1 and humanoid)")
+    humanoid = experiment.add_argument_group("humanoid (walking with a box, a growing payload, pushes; §IV-B)")
+    humanoid.add_argument("--robot", default=None, help="ergocub (the default, the paper's) or g1")
+    humanoid.add_argument("--scenarios", default=None,
+                          help="comma-separated: box_speeds,growing_payload,pushes (the default: all)")
+    humanoid.add_argument("--video", action="store_true",
+                          help="an MP4 per case when offscreen GL works (MUJOCO_GL=egl or osmesa); skipped otherwise")
     experiment.set_defaults(handler=_cmd_experiment)
     return parser
 

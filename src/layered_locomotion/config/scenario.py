@@ -19,6 +19,7 @@ from pydantic import (
     PositiveInt,
     SerializeAsAny,
     field_validator,
+    model_validator,
 )
 
 from layered_locomotion.config.layer import StrictModel
@@ -49,20 +50,61 @@ class PushConfig(StrictModel):
         return self.start_s - 1e-9 <= time < self.start_s + self.duration_s - 1e-9
 
 
+class PayloadGrowthConfig(StrictModel):
+    """A payload's mass rising linearly over a time window (plates put into
+    a carried box, as in the paper's §IV-B).
+
+    Attributes:
+        final_mass: mass at the end of the window and after it [kg]; more
+            than the payload's ``mass`` (the mass until ``start_s``).
+        start_s: time the mass starts to grow [s].
+        duration_s: how long it grows [s].
+    """
+
+    final_mass: PositiveFloat
+    start_s: NonNegativeFloat = 0.0
+    duration_s: PositiveFloat = 1.0
+
+
 class PayloadConfig(StrictModel):
     """A point-like mass rigidly attached to a body, unknown to the controllers.
 
     Attributes:
-        mass: payload mass [kg].
+        mass: payload mass [kg] (the initial one, with ``growth``).
         offset: payload CoM in the body frame [m].
         body: MuJoCo body name; ``None`` is the floating base.
         size: half-size of the payload box [m] (sets its inertia; it never collides).
+        growth: the mass grows to ``growth.final_mass`` over a window
+            (:meth:`mass_at`); ``None``: constant.
     """
 
     mass: PositiveFloat
     offset: Vector3 = (0.0, 0.0, 0.0)
     body: str | None = None
     size: PositiveFloat = 0.05
+    growth: PayloadGrowthConfig | None = None
+
+    @model_validator(mode="after")
+    def _growth_grows(self) -> "PayloadConfig":
+        if self.growth is not None and not self.growth.final_mass > self.mass:
+            raise ValueError(
+                f"growth.final_mass ({self.growth.final_mass:g} kg) must exceed the payload's mass "
+                f"({self.mass:g} kg), the mass it grows from"
+            )
+        return self
+
+    def mass_at(self, time: float) -> float:
+        """The payload's mass at ``time`` [s] [kg]."""
+        growth = self.growth
+        if growth is None:
+            return self.mass
+        fraction = min(max((time - growth.start_s) / growth.duration_s, 0.0), 1.0)
+        return self.mass + fraction * (growth.final_mass - self.mass)
+
+    @property
+    def max_mass(self) -> float:
+        """The largest mass over a run [kg]."""
+        return self.growth.final_mass if self.growth is not None else self.mass
 
 
 class TerrainConfig(StrictModel):

@@ -197,6 +197,9 @@ class MujocoSimulator(SimulationBackend):
             _Push(config=p, body=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p.body or root))
             for p in scenario.pushes
         ]
+        # A growing payload: its mass is set before each step's dynamics.
+        self._growing_payload = scenario.payload if scenario.payload and scenario.payload.growth else None
+        self._payload_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, scene.PAYLOAD_BODY)
         self.com_force = np.asarray(scenario.com_force, dtype=float)
         self.com_force_start = scenario.com_force_start_s
         self._com_force_on = bool(np.any(self.com_force))
@@ -271,6 +274,7 @@ class MujocoSimulator(SimulationBackend):
         qpos[3:7] = _rpy_to_wxyz(self.config.initial_base_rpy)
         d.qpos[:] = qpos
         d.qvel[:] = 0.0
+        self._set_payload_mass(0.0)
         mujoco.mj_forward(m, d)
         self._warnings = dict.fromkeys(_WARNINGS, 0)
         self._collect_warnings()
@@ -287,11 +291,27 @@ class MujocoSimulator(SimulationBackend):
         mujoco.mj_step2(m, d)
         # The forces of this step's solve, on the contacts it used, before mj_step1 replaces them.
         forces = self._ground_forces(self._foot_rows)
+        # mj_step1 computes the next step's mass matrix and gravity: with the mass at its time.
+        self._set_payload_mass(time + m.opt.timestep)
         mujoco.mj_step1(m, d)
         if self._recorder is not None:
             self._recorder.maybe_capture(d, time=time + m.opt.timestep)
         bad_state = self._collect_warnings()
         return self._measure(tick + self.period_ticks, forces=forces, known_finite=not bad_state)
+
+    def _set_payload_mass(self, time: float) -> None:
+        """The growing payload's mass at ``time`` [s] into the model (no-op without one)."""
+        payload = self._growing_payload
+        if payload is None:
+            return
+        mass = payload.mass_at(time)
+        if mass != self.model.body_mass[self._payload_body]:
+            scene.set_body_mass(self.model, self._payload_body, mass=mass,
+                                inertia=scene.payload_inertia(mass, payload.size))
+
+    def payload_mass(self) -> float:
+        """The simulated payload's mass now [kg] (0 without one)."""
+        return float(self.model.body_mass[self._payload_body]) if self._payload_body >= 0 else 0.0
 
     def _collect_warnings(self) -> bool:
         """Count MuJoCo's warnings since the last call; whether one of them said

@@ -53,13 +53,12 @@ def robot_body(spec: mujoco.MjSpec, name: str, *, path: str) -> mujoco.MjsBody:
 def add_payload(spec: mujoco.MjSpec, payload: PayloadConfig, *, carrier: str) -> None:
     """Attach a non-colliding box of ``payload.mass`` to body ``carrier``."""
     parent = robot_body(spec, carrier, path="scenario.payload.body")
-    side = 2.0 * payload.size
-    inertia = payload.mass * (2 * side**2) / 12.0  # solid cube
+    mass = payload.mass_at(0.0)
     body = parent.add_body(
         name=PAYLOAD_BODY,
         pos=list(payload.offset),
-        mass=payload.mass,
-        inertia=[inertia] * 3,
+        mass=mass,
+        inertia=[payload_inertia(mass, payload.size)] * 3,
     )
     body.explicitinertial = True
     body.add_geom(
@@ -72,6 +71,28 @@ def add_payload(spec: mujoco.MjSpec, payload: PayloadConfig, *, carrier: str) ->
         density=0.0,
         rgba=[0.9, 0.3, 0.1, 1.0],
     )
+
+
+def payload_inertia(mass: float, size: float) -> float:
+    """Principal moment of inertia [kg m²] of a solid cube of ``mass`` [kg]
+    and half-size ``size`` [m]."""
+    side = 2.0 * size
+    return mass * (2 * side**2) / 12.0
+
+
+def set_body_mass(model: mujoco.MjModel, body: int, *, mass: float, inertia: float) -> None:
+    """Give compiled ``model``'s ``body`` a new ``mass`` [kg] and principal
+    ``inertia`` [kg m²] in place, with the subtree masses of it and its
+    ancestors (MuJoCo normalises ``subtree_com`` by them; the compiler, which
+    would recompute them, is not run)."""
+    change = mass - float(model.body_mass[body])
+    model.body_mass[body] = mass
+    model.body_inertia[body] = inertia
+    ancestor = body
+    while ancestor > 0:
+        model.body_subtreemass[ancestor] += change
+        ancestor = int(model.body_parentid[ancestor])
+    model.body_subtreemass[0] += change
 
 
 # ---------------------------------------------------------------------- terrain
