@@ -93,9 +93,11 @@ def test_cases_cover_the_three_scenarios_for_each_variant():
             forces = np.array([push.force for push in config.scenario.pushes])
             assert np.linalg.norm(forces, axis=1) == pytest.approx([60.0, 80.0, 100.0])
             assert np.all(forces[:, [0, 2]] == 0.0)  # sideways
-    stable = humanoid.make_cases("g1", variants=["stable"], scenarios=["pushes"],
-                                 overrides={"stable": ["mpc.horizon_knots=8"]})
-    assert len(stable) == 1 and stable[0].config["mpc"]["horizon_knots"] == 8
+    stable = humanoid.make_cases("g1", variants=["stable"], scenarios=["pushes", "box_speeds"],
+                                 overrides={"stable": ["mpc.horizon_knots=8", "planner.forward_speed=0.1"]})
+    assert [c.name for c in stable] == ["pushes_stable", "box_speeds_fast_stable", "box_speeds_slow_stable"]
+    assert all(c.config["mpc"]["horizon_knots"] == 8 for c in stable)
+    assert [c.speed for c in stable] == pytest.approx([0.1, 0.1, 0.07])  # the scenarios start from the overridden walk
 
 
 @pytest.mark.parametrize(
@@ -105,6 +107,7 @@ def test_cases_cover_the_three_scenarios_for_each_variant():
         (["--robot", "g1", "--variants", "nominal,robust"], "unknown humanoid variants ['robust']"),
         (["--robot", "g1", "--scenarios", "stairs"], "unknown humanoid scenarios ['stairs']"),
         (["--robot", "g1", "--trials", "3"], "--trials: not an option of `experiment humanoid`"),
+        (["--robot", "g1", "--set", "mpc.kind=robust"], "unknown mpc kind 'robust'"),
         (["--robot", "g1", "--set-stable", "mpc.horizon_knots=-1"], "mpc.horizon_knots"),
     ],
 )

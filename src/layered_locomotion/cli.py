@@ -173,7 +173,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
 
 
 HUMANOID_OPTIONS = ("robot", "scenarios", "video")
-HUMANOID_SHARED = ("quiet", "no_plots", "allow_dirty")  # table1's, which the humanoid experiment takes too
+HUMANOID_SHARED = ("set", "quiet", "no_plots", "allow_dirty")  # table1's, which the humanoid experiment takes too
 
 
 def _cmd_humanoid(args: argparse.Namespace) -> int:
@@ -193,7 +193,8 @@ def _cmd_humanoid(args: argparse.Namespace) -> int:
         robot=args.robot or "ergocub",
         variants=_split(args.variants, VARIANTS),
         scenarios=_split(args.scenarios, tuple(SCENARIOS)),
-        overrides={"nominal": tuple(args.set_nominal), "stable": tuple(args.set_stable)},
+        overrides={variant: (*(args.set or ()), *given) for variant, given in
+                   (("nominal", args.set_nominal), ("stable", args.set_stable))},
         workers=args.workers,
         plots=not args.no_plots,
         video=bool(args.video),
@@ -283,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="stack YAML (default configs/aliengo_table1.yaml, else configs/aliengo_trot_flat.yaml, "
                              "looked up in the working directory, then in the source checkout)")
     table1.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
-                        help="override a key of every trial's stack")
+                        help="override a key of every trial's (table1) or case's (humanoid) stack")
     table1.add_argument("--executor", choices=["local", "dask"], default=None,
                         help="local worker processes (default) or dask.distributed (needs the [dask] extra)")
     table1.add_argument("--scheduler-address", default=None, metavar="tcp://HOST:PORT",

@@ -78,7 +78,7 @@ class HumanoidCase:
 
 
 def _box_speeds(data: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
-    speed = float(data["planner"].get("forward_speed", 0.2))
+    speed = float(data["planner"]["forward_speed"])
     cases = []
     for label, value in (("fast", speed), ("slow", SLOW_FACTOR * speed)):
         case = _copy(data)
@@ -171,20 +171,22 @@ def make_cases(
         raise ConfigError("the walking config needs a scenario.payload (the box) and a scenario.pushes entry",
                           path="scenario")
     overrides = overrides or {}
-    cases = []
-    for scenario in scenarios:
-        for label, data in SCENARIOS[scenario](base):
-            for variant in variants:
-                config = _copy(data)
-                if variant == "nominal":
-                    config["mpc"]["kind"] = "nominal"
+    cases: dict[tuple[str, str, str], HumanoidCase] = {}
+    for variant in variants:
+        # The overrides change the walk the scenarios start from (a --set speed sets both speeds).
+        walk = _copy(base)
+        if variant == "nominal":
+            walk["mpc"]["kind"] = "nominal"
+        walk = apply_overrides(walk, list(overrides.get(variant, ())))
+        walk["planner"]["forward_speed"] = config_from_dict(_copy(walk)).planner.forward_speed  # (fails here, named)
+        for scenario in scenarios:
+            for label, config in SCENARIOS[scenario](walk):
                 name = "_".join(part for part in (scenario, label, variant) if part)
                 config["name"] = f"{base.get('name', robot)}_{name}"
-                config = apply_overrides(config, list(overrides.get(variant, ())))
                 config_from_dict(_copy(config))  # validate now
-                cases.append(HumanoidCase(name, scenario, float(config["planner"]["forward_speed"]), variant, robot,
-                                          config))
-    return cases
+                speed = float(config["planner"]["forward_speed"])
+                cases[scenario, label, variant] = HumanoidCase(name, scenario, speed, variant, robot, config)
+    return [cases[key] for key in sorted(cases, key=lambda k: (scenarios.index(k[0]), k[1], variants.index(k[2])))]
 
 
 class Footholds(NamedTuple):
@@ -403,8 +405,12 @@ def run_humanoid(
             _run_quietly(jobs, workers=workers)
     except ModelError as error:
         raise ConfigError(f"robot {robot!r}: {error}", path="--robot") from None
-    results = {"provenance": origin, "robot": robot, "paper": {"foothold_error_max_m": FOOTHOLD_BOUND_M,
-               "angular_momentum_per_mass_max": MOMENTUM_BOUND}, "cases": rows}
+    results = {
+        "provenance": origin, "robot": robot,
+        "overrides": {variant: list((overrides or {}).get(variant, ())) for variant in variants},
+        "paper": {"foothold_error_max_m": FOOTHOLD_BOUND_M, "angular_momentum_per_mass_max": MOMENTUM_BOUND},
+        "cases": rows,
+    }
     (out_dir / "results.json").write_text(json.dumps(json_safe(results), indent=2) + "\n")
     if not quiet:
         print(results_table(rows))
