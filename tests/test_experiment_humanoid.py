@@ -180,6 +180,7 @@ def test_results_json_of_a_short_g1_case(tmp_path, capsys):
     assert row["steps_completed"] == summary["walking"]["steps_completed"] >= 1  # the first step landed
     assert row["success"] is False  # 12 steps planned, 1.2 s run: not all landed
     assert row["fell"] is False and 0.0 < row["angular_momentum_per_mass_max"] < 0.3
+    assert "growing_payload_stable" in (out / "table.txt").read_text()
     for name in ("com.png", "footholds.png", "stability.png", "config.yaml"):
         assert (out / "growing_payload_stable" / name).is_file(), name
 

@@ -382,9 +382,9 @@ def run_humanoid(
     allow_dirty: bool = False,
     source: Path | None = None,
 ) -> list[dict[str, Any]]:
-    """Run the cases (:func:`make_cases`), write ``DIR/<case>/`` per case and
-    ``DIR/results.json`` (``{provenance, robot, cases}``), print the table
-    (unless ``quiet``) and return the case rows.
+    """Run the cases (:func:`make_cases`), write ``DIR/<case>/`` per case,
+    ``DIR/results.json`` (``{provenance, robot, overrides, paper, cases}``) and
+    ``DIR/table.txt``, print the table (unless ``quiet``) and return the case rows.
 
     A checkout with uncommitted changes is refused unless ``allow_dirty``
     (:func:`~layered_locomotion.experiments.provenance.provenance`).
@@ -412,8 +412,10 @@ def run_humanoid(
         "cases": rows,
     }
     (out_dir / "results.json").write_text(json.dumps(json_safe(results), indent=2) + "\n")
+    table = results_table(rows)
+    (out_dir / "table.txt").write_text(table + "\n")
     if not quiet:
-        print(results_table(rows))
+        print(table)
     return rows
 
 
