@@ -108,6 +108,7 @@ def test_cases_cover_the_three_scenarios_for_each_variant():
         (["--robot", "g1", "--scenarios", "stairs"], "unknown humanoid scenarios ['stairs']"),
         (["--robot", "g1", "--trials", "3"], "--trials: not an option of `experiment humanoid`"),
         (["--robot", "g1", "--set", "mpc.kind=robust"], "unknown mpc kind 'robust'"),
+        (["--robot", "g1", "--set", "scenario.pushes=[]"], "its first scenario.pushes entry; it has not both"),
         (["--robot", "g1", "--set-stable", "mpc.horizon_knots=-1"], "mpc.horizon_knots"),
     ],
 )

@@ -167,9 +167,6 @@ def make_cases(
     if unknown or not scenarios:
         raise ConfigError(f"unknown humanoid scenarios {unknown}; scenarios are {list(SCENARIOS)}", path="--scenarios")
     base = read_yaml(config_path if config_path is not None else robot_config_path(robot))
-    if not base.get("scenario", {}).get("pushes") or not base["scenario"].get("payload"):
-        raise ConfigError("the walking config needs a scenario.payload (the box) and a scenario.pushes entry",
-                          path="scenario")
     overrides = overrides or {}
     cases: dict[tuple[str, str, str], HumanoidCase] = {}
     for variant in variants:
@@ -179,6 +176,9 @@ def make_cases(
             walk["mpc"]["kind"] = "nominal"
         walk = apply_overrides(walk, list(overrides.get(variant, ())))
         walk["planner"]["forward_speed"] = config_from_dict(_copy(walk)).planner.forward_speed  # (fails here, named)
+        if not walk.get("scenario", {}).get("pushes") or not walk["scenario"].get("payload"):
+            raise ConfigError("the scenarios start from the walking config's scenario.payload (the box) and its "
+                              "first scenario.pushes entry; it has not both", path="scenario")
         for scenario in scenarios:
             for label, config in SCENARIOS[scenario](walk):
                 name = "_".join(part for part in (scenario, label, variant) if part)
