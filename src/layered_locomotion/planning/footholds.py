@@ -130,6 +130,14 @@ class FootholdDecision:
     choice: np.ndarray | None
     fixed: np.ndarray | None
 
+    def __post_init__(self) -> None:
+        # The inputs as Python floats, and the shift, for the checks at every
+        # planner call (quicker than numpy for a few numbers; the same values).
+        object.__setattr__(self, "_nominal", tuple(self.nominal.tolist()))
+        object.__setattr__(self, "_hip", None if self.hip is None else tuple(self.hip.ravel().tolist()))
+        shift = None if self.choice is None else tuple((self.choice - self.nominal).tolist())
+        object.__setattr__(self, "_shift", shift)
+
     def holds_for(
         self,
         nominal: np.ndarray,
@@ -148,24 +156,22 @@ class FootholdDecision:
             return False
         if abs(heading - self.heading) > tolerance:
             return False
-        # Python floats: quicker than numpy for a few numbers.
-        if any(abs(a - b) > tolerance for a, b in zip(nominal.tolist(), self.nominal.tolist())):
+        if any(abs(a - b) > tolerance for a, b in zip(nominal.tolist(), self._nominal)):
             return False
         if hip is None:
             return True
         hip = np.asarray(hip, float)
-        return hip.shape == self.hip.shape and all(
-            abs(a - b) <= tolerance for a, b in zip(hip.ravel().tolist(), self.hip.ravel().tolist())
-        )
+        return hip.shape == self.hip.shape and all(abs(a - b) <= tolerance for a, b in zip(hip.ravel().tolist(), self._hip))
 
     def foothold(self, nominal: np.ndarray) -> np.ndarray:
         """The foothold (x, y) [m] for the nominal point ``nominal``: the
         decided one for the same nominal point, else ``nominal`` plus the shift."""
         if self.fixed is not None:
             return self.fixed
-        if np.array_equal(nominal, self.nominal):
+        x, y = nominal.tolist()
+        if (x, y) == self._nominal:
             return self.choice
-        return nominal + (self.choice - self.nominal)
+        return np.array([x + self._shift[0], y + self._shift[1]])
 
 
 class FootholdSelector:

@@ -33,6 +33,17 @@ def base_heading(state: RobotState) -> float:
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def mean(values: list[float]) -> float:
+    """``float(np.mean(values))`` of a few numbers: numpy sums fewer than
+    eight in order (the same rounding), which Python floats do quicker."""
+    if len(values) >= 8:
+        return float(np.mean(values))
+    total = float(values[0])
+    for value in values[1:]:
+        total += float(value)
+    return total / len(values)
+
+
 def planner_terrain(terrain) -> TerrainHeight:
     """Ground heights a planner can know (:func:`~layered_locomotion.terrain.planner_heights`)."""
     return planner_heights(terrain)
@@ -44,6 +55,9 @@ MAX_SAG = 0.1
 SWING_MARGIN = 0.01
 """Least height [m] of a swinging foot's contact point above the ground under it
 (on top of the foot's own height above its contact point)."""
+
+KEPT_YAWS = 64
+"""Values the planner's per-heading cache holds before it is emptied."""
 
 SWING_SAMPLES = 12
 """Points of a swing's path tested for clearance."""
@@ -81,8 +95,8 @@ class SwingShape:
         return (
             lift_time == self.lift_time
             and landing.start_time == self.landing_time
-            and np.array_equal(lift_position, self.lift_position)
-            and float(np.max(np.abs(landing.position - self.landing_position))) <= tolerance
+            and lift_position.tolist() == self.lift_position.tolist()
+            and max(abs(a - b) for a, b in zip(landing.position.tolist(), self.landing_position.tolist())) <= tolerance
         )
 
     def build(self, lift_position: np.ndarray, landing: ContactPhase) -> SwingTrajectory:
@@ -169,8 +183,41 @@ class GaitPlanner(TrajectoryPlanner):
         )
         self._lift_off = {n: (0.0, np.array(initial_state.contact_positions[n], float)) for n in self.corners}
         self._swing_shapes: dict[str, SwingShape] = {}
-        self._path = np.array(com[:2], float)  # a point of the commanded path (lateral tracking)
+        self._hip_x = {n: float(self._hips[n][0]) for n in self.corners}
+        # Values that depend on a heading (and the hips, the command): kept
+        # per exact heading, so a constant heading computes them once.
+        self._turned_hips: dict[tuple, object] = {}
+        self._path = tuple(float(v) for v in com[:2])  # a point of the commanded path (lateral tracking)
         self._path_time: float | None = None
+
+    def _remember(self, key: tuple, value) -> None:
+        """Keep ``value`` under ``key`` in the per-heading cache (emptied when full)."""
+        if len(self._turned_hips) >= KEPT_YAWS:
+            self._turned_hips.clear()
+        self._turned_hips[key] = value
+
+    def _turned_hip(self, name: str, yaw: float) -> tuple[float, float]:
+        """``name``'s nominal hip offset turned by ``yaw`` [rad] (x, y) [m],
+        kept per (name, yaw) while the hips (set at :meth:`reset`) stand:
+        the numbers computing it again gives (under a constant heading the
+        same few yaws come back at every call)."""
+        key = (name, yaw, math.copysign(1.0, yaw))
+        turned = self._turned_hips.get(key)
+        if turned is None:
+            turned = tuple((yaw_rotation(yaw)[:2, :2] @ self._hips[name]).tolist())
+            self._remember(key, turned)
+        return turned
+
+    def _rotation(self, yaw: float) -> np.ndarray:
+        """``yaw_rotation(yaw)``, kept per yaw like :meth:`_turned_hip`
+        (read only: a contact phase copies it)."""
+        key = ("rotation", yaw, math.copysign(1.0, yaw))
+        rotation = self._turned_hips.get(key)
+        if rotation is None:
+            rotation = yaw_rotation(yaw)
+            rotation.setflags(write=False)
+            self._remember(key, rotation)
+        return rotation
 
     def heading(self, time: float) -> float:
         """Commanded heading at ``time`` [rad]."""
@@ -222,50 +269,71 @@ class GaitPlanner(TrajectoryPlanner):
         planned_heights, grounds = [], {}
         self.footholds.forget_before(time)
         ground_at = self.footholds.heights.at
+        stances = {name: gait.in_stance(name, time) for name in self.corners}
+        windows = {name: gait.stance_intervals(name, time, time + config.horizon_s) for name in self.corners}
+        # The reference CoM at mid-stance and at touchdown of every future
+        # placement of every foot, in one call (elementwise: the same numbers
+        # as one call per foot).
+        future_times: list[float] = []
+        for intervals in windows.values():
+            future = [(touchdown, lift_off) for touchdown, lift_off in intervals if touchdown > time]
+            future_times.extend(0.5 * (touchdown + lift_off) for touchdown, lift_off in future)
+            future_times.extend(touchdown for touchdown, _ in future)
+        horizontal = provisional.horizontal(future_times).tolist() if future_times else []
+        capture_x, capture_y = capture.tolist()
+        hip_height = rules.hip_height
+        used = 0
         for name in self.corners:
-            if gait.in_stance(name, time):
+            stance = stances[name]
+            if stance:
                 self._lift_off[name] = (time, np.array(state.contact_positions[name], float))
             placements = []
-            swinging = not gait.in_stance(name, time)
-            intervals = gait.stance_intervals(name, time, time + config.horizon_s)
-            future = [(touchdown, lift_off) for touchdown, lift_off in intervals if touchdown > time]
-            # The reference CoM at mid-stance and at touchdown of every future placement, at once.
-            middles = [0.5 * (touchdown + lift_off) for touchdown, lift_off in future]
-            horizontal = provisional.horizontal([*middles, *(touchdown for touchdown, _ in future)]) if future else None
+            intervals = windows[name]
+            count = sum(touchdown > time for touchdown, _ in intervals)
+            mids, touchdowns = horizontal[used : used + count], horizontal[used + count : used + 2 * count]
+            used += 2 * count
+            index = 0
             for touchdown, lift_off in intervals:
                 if touchdown <= time:
                     position = np.array(state.contact_positions[name], float)
-                    rotation = yaw_rotation(self.heading(time))
+                    rotation = self._rotation(self.heading(time))
                 else:
-                    index = len(placements) - (len(intervals) - len(future))
-                    middle = middles[index]
-                    com_xy, hip_xy = horizontal[index], horizontal[len(future) + index]
+                    middle = 0.5 * (touchdown + lift_off)
+                    (com_x, com_y), (hip_x, hip_y) = mids[index], touchdowns[index]
+                    index += 1
                     yaw = provisional.heading_at(middle)
-                    xy = com_xy + yaw_rotation(yaw)[:2, :2] @ self._hips[name] + capture
+                    turned_x, turned_y = self._turned_hip(name, yaw)
+                    x, y = com_x + turned_x + capture_x, com_y + turned_y + capture_y
                     if self.footholds.enabled:
                         leg_yaw = yaw + heading_error
-                        xy = self.footholds.select(
+                        # Where the hip will be at touchdown (:meth:`_hip_at`).
+                        turned_x, turned_y = self._turned_hip(name, provisional.heading_at(touchdown))
+                        height, _ = self._height.state(touchdown)  # the previous call's profiles
+                        pitch_then, _ = self._pitch.state(touchdown)
+                        tilt = -math.sin(pitch_then) * self._hip_x[name]  # nose down: front hips lower
+                        hip = np.array([hip_x + turned_x, hip_y + turned_y, height - sag + tilt + hip_height])
+                        x, y = self.footholds.select(
                             name,
                             touchdown,
-                            xy,
+                            np.array([x, y]),
                             leg_yaw,
                             foot_height=self._clearance[name],
-                            hip=self._test_hips(self._hip_at(provisional, hip_xy, name, touchdown, sag), leg_yaw),
-                            latch=swinging and not placements,  # the next foothold of a swinging foot
-                        )
-                    position = np.array([xy[0], xy[1], ground_at(float(xy[0]), float(xy[1])) + self._clearance[name]])
-                    rotation = yaw_rotation(yaw)
+                            hip=self._test_hips(hip, leg_yaw),
+                            latch=not stance and not placements,  # the next foothold of a swinging foot
+                        ).tolist()
+                    position = np.array([x, y, ground_at(x, y) + self._clearance[name]])
+                    rotation = self._rotation(yaw)
                 if not placements:  # the foot's current or next placement
                     planned_heights.append(position[2])
                     grounds[name] = ground_at(float(position[0]), float(position[1]))
                 placements.append(ContactPhase(touchdown, lift_off, position, rotation))
             phases[name] = tuple(placements)
-            if not gait.in_stance(name, time) and placements:
+            if not stance and placements:
                 _, lift_position = self._lift_off[name]
                 earlier = gait.stance_intervals(name, time - gait.period, time)
                 lift_time = max((end for _, end in earlier if end <= time), default=time)
                 swings[name] = self._swing_to(name, lift_time, lift_position, placements[0])
-        target = float(np.mean(planned_heights)) + self._nominal_height
+        target = mean(planned_heights) + self._nominal_height
         self._height = HeightProfile(
             start_time=time, height=current_height, velocity=current_rate, target=target, settle_s=config.height_blend_s
         )
@@ -289,14 +357,41 @@ class GaitPlanner(TrajectoryPlanner):
         the path keeps no error along the heading (speed is not made up)."""
         if self.config.path_gain <= 0:
             return None
-        com = np.asarray(state.centroidal.com_position[:2], float)
+        com_x, com_y = state.centroidal.com_position[:2].tolist()
+        path_x, path_y = self._path
         if self._path_time is not None:
-            self._path = self._path + yaw_rotation(heading)[:2, :2] @ np.asarray(command, float) * (time - self._path_time)
+            velocity_x, velocity_y = self._path_velocity(heading, command)
+            elapsed = time - self._path_time
+            path_x, path_y = path_x + velocity_x * elapsed, path_y + velocity_y * elapsed
         self._path_time = time
-        normal = np.array([-math.sin(heading), math.cos(heading)])
-        lateral = float(np.clip((self._path - com) @ normal, -self.config.path_leash, self.config.path_leash))
-        self._path = com + lateral * normal
-        return lateral * normal
+        normal = self._normal(heading)
+        leash = self.config.path_leash
+        # numpy's dot (not two products and a sum): the same rounding as ever.
+        lateral = min(max(float(np.array([path_x - com_x, path_y - com_y]) @ normal), -leash), leash)
+        normal_x, normal_y = normal.tolist()
+        offset_x, offset_y = lateral * normal_x, lateral * normal_y
+        self._path = (com_x + offset_x, com_y + offset_y)
+        return np.array([offset_x, offset_y])
+
+    def _path_velocity(self, heading: float, command: tuple[float, float]) -> tuple[float, float]:
+        """The commanded velocity in the world [m/s] (x, y), kept per heading
+        and command (``yaw_rotation(heading)[:2, :2] @ command``)."""
+        key = ("path", heading, math.copysign(1.0, heading), *command)
+        velocity = self._turned_hips.get(key)
+        if velocity is None:
+            velocity = tuple((yaw_rotation(heading)[:2, :2] @ np.asarray(command, float)).tolist())
+            self._remember(key, velocity)
+        return velocity
+
+    def _normal(self, heading: float) -> np.ndarray:
+        """The unit vector left of ``heading`` (x, y), kept per heading."""
+        key = ("normal", heading, math.copysign(1.0, heading))
+        normal = self._turned_hips.get(key)
+        if normal is None:
+            normal = np.array([-math.sin(heading), math.cos(heading)])
+            normal.setflags(write=False)
+            self._remember(key, normal)
+        return normal
 
     def _pitch_target(self, grounds: dict[str, float]) -> float:
         """``pitch_gain`` times the ground's slope from the rear to the front
@@ -304,7 +399,7 @@ class GaitPlanner(TrajectoryPlanner):
         if self.config.pitch_gain == 0.0 or self._pitch_pairs is None or len(grounds) < len(self.corners):
             return 0.0
         front, rear = self._pitch_pairs
-        drop = float(np.mean([grounds[n] for n in rear]) - np.mean([grounds[n] for n in front]))
+        drop = mean([grounds[n] for n in rear]) - mean([grounds[n] for n in front])
         return self.config.pitch_gain * math.atan2(drop, self._pitch_base)
 
     def _hip_at(

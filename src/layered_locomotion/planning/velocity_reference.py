@@ -140,18 +140,20 @@ class VelocityCommandTrajectory(ComTrajectory):
         return xy
 
     def horizontal_velocity(self, time: float) -> np.ndarray:
-        """CoM velocity x, y [m/s] at ``time``, (2,): :meth:`sample`'s, computed
-        the same way, without the rest of a reference."""
-        times = np.array([float(time)])
-        tau = np.maximum(times - self.start_time, 0.0)
-        moving = (times >= self.start_time).astype(float)
+        """CoM velocity x, y [m/s] at ``time``, (2,): :meth:`sample`'s, the
+        same operations on Python floats (numpy's ``cos``, ``sin`` and ``exp``,
+        whose values a one-element array would give)."""
+        tau = max(time - self.start_time, 0.0)
+        moving = 1.0 if time >= self.start_time else 0.0
         psi = self.heading + self.yaw_rate * tau
-        velocity = np.empty(2)
-        velocity[0] = (moving * (self.vx * np.cos(psi) - self.vy * np.sin(psi)))[0]
-        velocity[1] = (moving * (self.vx * np.sin(psi) + self.vy * np.cos(psi)))[0]
+        cos, sin = float(np.cos(psi)), float(np.sin(psi))
+        velocity_x = moving * (self.vx * cos - self.vy * sin)
+        velocity_y = moving * (self.vx * sin + self.vy * cos)
         if self.path_offset is not None and self.path_rate > 0:
-            velocity += ((self.path_rate * np.exp(-self.path_rate * tau))[:, None] * self.path_offset)[0]
-        return velocity
+            rate = self.path_rate * float(np.exp(-self.path_rate * tau))
+            offset_x, offset_y = self.path_offset.tolist()
+            velocity_x, velocity_y = velocity_x + rate * offset_x, velocity_y + rate * offset_y
+        return np.array([velocity_x, velocity_y])
 
     def sample(self, times: Sequence[float] | np.ndarray) -> CentroidalReference:
         times = np.atleast_1d(np.asarray(times, dtype=float))
