@@ -236,6 +236,10 @@ def main(argv: list[str] | None = None) -> int:
             theirs.extend(spent_baseline)
             baseline_differing = differ
         mine_us, theirs_us = 1e6 * np.array(mine), 1e6 * np.array(theirs)
+        # Each call's least time over the repeats: what it costs without the
+        # interruptions another job on the core makes.
+        least_mine = np.min(mine_us.reshape(args.repeats, -1), axis=0)
+        least_theirs = np.min(theirs_us.reshape(args.repeats, -1), axis=0)
         report = {
             "baseline": args.baseline,
             "side_by_side_median_us": float(np.median(mine_us)),
@@ -244,6 +248,9 @@ def main(argv: list[str] | None = None) -> int:
             "baseline_p99_us": float(np.percentile(theirs_us, 99)),
             "median_ratio": float(np.median(mine_us) / np.median(theirs_us)),
             "p99_ratio": float(np.percentile(mine_us, 99) / np.percentile(theirs_us, 99)),
+            "least_median_us": float(np.median(least_mine)),
+            "baseline_least_median_us": float(np.median(least_theirs)),
+            "least_median_ratio": float(np.median(least_mine) / np.median(least_theirs)),
             "outputs_differing_from_baseline": baseline_differing,
         }
     if args.profile:

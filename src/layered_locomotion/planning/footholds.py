@@ -137,6 +137,8 @@ class FootholdDecision:
         object.__setattr__(self, "_hip", None if self.hip is None else tuple(self.hip.ravel().tolist()))
         shift = None if self.choice is None else tuple((self.choice - self.nominal).tolist())
         object.__setattr__(self, "_shift", shift)
+        object.__setattr__(self, "_choice", None if self.choice is None else tuple(self.choice.tolist()))
+        object.__setattr__(self, "_fixed", None if self.fixed is None else tuple(self.fixed.tolist()))
 
     def holds_for(
         self,
@@ -152,26 +154,43 @@ class FootholdDecision:
         latched level, the nominal point and the hip within ``tolerance`` [m]
         (largest coordinate difference), the heading within ``tolerance``
         [rad] (what moves a point 1 m away by ``tolerance`` [m])."""
+        x, y = np.asarray(nominal, float)[:2].tolist()
+        return self.holds_at(x, y, hip, heading, foot_height=foot_height, level=level, tolerance=tolerance)
+
+    def holds_at(
+        self,
+        x: float,
+        y: float,
+        hip: np.ndarray | None,
+        heading: float,
+        *,
+        foot_height: float,
+        level: float | None,
+        tolerance: float,
+    ) -> bool:
+        """:meth:`holds_for` with the nominal point as two floats (x, y) [m]."""
         if foot_height != self.foot_height or level != self.level or (hip is None) != (self.hip is None):
             return False
-        if abs(heading - self.heading) > tolerance:
-            return False
-        if any(abs(a - b) > tolerance for a, b in zip(nominal.tolist(), self._nominal)):
+        nominal_x, nominal_y = self._nominal
+        if abs(heading - self.heading) > tolerance or abs(x - nominal_x) > tolerance or abs(y - nominal_y) > tolerance:
             return False
         if hip is None:
             return True
-        hip = np.asarray(hip, float)
         return hip.shape == self.hip.shape and all(abs(a - b) <= tolerance for a, b in zip(hip.ravel().tolist(), self._hip))
 
     def foothold(self, nominal: np.ndarray) -> np.ndarray:
         """The foothold (x, y) [m] for the nominal point ``nominal``: the
         decided one for the same nominal point, else ``nominal`` plus the shift."""
+        x, y = np.asarray(nominal, float)[:2].tolist()
+        return np.array(self.foothold_at(x, y))
+
+    def foothold_at(self, x: float, y: float) -> tuple[float, float]:
+        """:meth:`foothold` for the nominal point (x, y) [m], as two floats."""
         if self.fixed is not None:
-            return self.fixed
-        x, y = nominal.tolist()
+            return self._fixed
         if (x, y) == self._nominal:
-            return self.choice
-        return np.array([x + self._shift[0], y + self._shift[1]])
+            return self._choice
+        return x + self._shift[0], y + self._shift[1]
 
 
 class FootholdSelector:
@@ -344,19 +363,31 @@ class FootholdSelector:
         (k, 3): the leg clear from each of k hip positions."""
         xy = np.atleast_2d(np.asarray(xy, float))
         ground = self.heights(xy[:, 0], xy[:, 1])
-        ring = _RING * self.flat_radius
-        around = self.heights(xy[:, 0, None] + ring[:, 0], xy[:, 1, None] + ring[:, 1])
-        ok = np.all(np.abs(around - ground[:, None]) <= self.level_tolerance, axis=1)
+        ok = self._level_around(xy, ground)
         if hip is None:
             return ok
+        return ok & self._legs_clear_at(xy, ground, foot_height=foot_height, hip=hip, heading=heading)
+
+    def _level_around(self, xy: np.ndarray, ground: np.ndarray) -> np.ndarray:
+        """(n,) booleans: the ground within ``flat_radius`` of each of ``xy``
+        (n, 2) is within ``level_tolerance`` of ``ground`` (n,) there."""
+        ring = _RING * self.flat_radius
+        around = self.heights(xy[:, 0, None] + ring[:, 0], xy[:, 1, None] + ring[:, 1])
+        return np.all(np.abs(around - ground[:, None]) <= self.level_tolerance, axis=1)
+
+    def _legs_clear_at(
+        self, xy: np.ndarray, ground: np.ndarray, *, foot_height: float, hip: np.ndarray, heading: float
+    ) -> np.ndarray:
+        """(n,) booleans: :meth:`_legs_clear` for feet at ``xy`` (n, 2),
+        ``foot_height`` above ``ground`` (n,), from ``hip`` (3,), or from each of (k, 3)."""
         feet = np.column_stack([xy, ground + foot_height])
         hips = np.asarray(hip, float)
         if hips.ndim == 1:
-            return ok & self._legs_clear(feet, ground, hips, heading)
+            return self._legs_clear(feet, ground, hips, heading)
         # Every hip position given, each with every foothold: one (n k) batch.
         count = len(hips)
         clear = self._legs_clear(np.repeat(feet, count, axis=0), np.repeat(ground, count), np.tile(hips, (len(xy), 1)), heading)
-        return ok & np.all(clear.reshape(len(xy), count), axis=1)
+        return np.all(clear.reshape(len(xy), count), axis=1)
 
     def select(
         self,
@@ -397,23 +428,42 @@ class FootholdSelector:
         nominal = np.asarray(nominal, float)[:2]
         if not self.enabled:
             return nominal
+        x, y = nominal.tolist()
+        return np.array(self.select_at(name, touchdown, x, y, heading, foot_height=foot_height, hip=hip, latch=latch))
+
+    def select_at(
+        self,
+        name: str,
+        touchdown: float,
+        x: float,
+        y: float,
+        heading: float,
+        *,
+        foot_height: float,
+        hip: np.ndarray | None = None,
+        latch: bool = False,
+    ) -> tuple[float, float]:
+        """:meth:`select` for the nominal point (x, y) [m] as two floats, the
+        foothold as two floats (the nominal point when not :attr:`enabled`)."""
+        if not self.enabled:
+            return x, y
         key = (name, int(round(touchdown * 1e6)))
         level = self._levels.get(key)
         decision = self._decisions.get(key)
-        if decision is None or not decision.holds_for(
-            nominal, hip, heading, foot_height=foot_height, level=level, tolerance=self.reuse_tolerance
+        if decision is None or not decision.holds_at(
+            x, y, hip, heading, foot_height=foot_height, level=level, tolerance=self.reuse_tolerance
         ):
-            decision = self._decide(key, nominal, heading, foot_height=foot_height, hip=hip, level=level)
+            decision = self._decide(key, np.array([x, y]), heading, foot_height=foot_height, hip=hip, level=level)
             self._decisions[key] = decision
             self.decisions_made += 1
-        choice = decision.foothold(nominal)
+        choice = decision.foothold_at(x, y)
         if latch:
             if len(self._levels) > 256:
                 self._levels.clear()
                 self._choices.clear()
             if key not in self._levels:
-                self._levels[key] = self.heights.at(float(choice[0]), float(choice[1]))
-            self._choices[key] = choice
+                self._levels[key] = self.heights.at(*choice)
+            self._choices[key] = np.array(choice)
         return choice
 
     def forget_before(self, time: float) -> None:
@@ -443,11 +493,22 @@ class FootholdSelector:
         }
 
         def first_valid(candidates: np.ndarray, leg_hip: np.ndarray | None) -> np.ndarray | None:
+            # The ground tests of every candidate at once (elementwise: the
+            # same results as chunk by chunk); the leg test only of chunks
+            # with a candidate left, a whole chunk at a time as valid_many makes it.
+            ground = self.heights(candidates[:, 0], candidates[:, 1])
+            level_ok = self._level_around(candidates, ground)
+            if level is not None:
+                level_ok &= np.abs(ground - level) <= self.level_tolerance
             for begin in range(0, len(candidates), _CHUNK):  # nearest first, a few at a time
+                ok = level_ok[begin : begin + _CHUNK]
+                if not ok.any():
+                    continue
                 chunk = candidates[begin : begin + _CHUNK]
-                ok = self.valid_many(chunk, foot_height=foot_height, hip=leg_hip, heading=heading)
-                if level is not None:
-                    ok &= np.abs(self.heights(chunk[:, 0], chunk[:, 1]) - level) <= self.level_tolerance
+                if leg_hip is not None:
+                    ok = ok & self._legs_clear_at(
+                        chunk, ground[begin : begin + _CHUNK], foot_height=foot_height, hip=leg_hip, heading=heading
+                    )
                 index = np.flatnonzero(ok)
                 if index.size:
                     return chunk[index[0]]

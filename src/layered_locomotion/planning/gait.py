@@ -68,17 +68,18 @@ class PeriodicGait:
         """Stance intervals ``(touchdown, lift-off)`` [s] overlapping [begin, end],
         in time order. A stance that started before ``start_time`` (every foot
         stands until the gait starts) begins at ``-inf``."""
-        t0, f, offset = self.start_time, self.frequency, self.offsets[name]
+        t0, f, offset, duty = self.start_time, self.frequency, self.offsets[name], self.duty_factor
+        stance = duty * (1.0 / f)  # stance_duration's value
         intervals: list[tuple[float, float]] = []
         if begin < t0:
             # Standing from the start until the first lift-off: at t0 if the
             # foot's phase is already past the duty factor, else later.
-            first_lift = t0 + (self.duty_factor - offset) / f if offset < self.duty_factor else t0
+            first_lift = t0 + (duty - offset) / f if offset < duty else t0
             intervals.append((-math.inf, first_lift))
-        cycle = math.floor(self._cycles(name, max(begin, t0))) - 1
+        cycle = math.floor(f * (max(begin, t0) - t0) + offset) - 1
         while True:
             touchdown = t0 + (cycle - offset) / f
-            lift_off = touchdown + self.stance_duration
+            lift_off = touchdown + stance
             cycle += 1
             if touchdown > end:
                 return intervals

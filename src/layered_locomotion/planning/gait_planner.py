@@ -312,20 +312,22 @@ class GaitPlanner(TrajectoryPlanner):
                         pitch_then, _ = self._pitch.state(touchdown)
                         tilt = -math.sin(pitch_then) * self._hip_x[name]  # nose down: front hips lower
                         hip = np.array([hip_x + turned_x, hip_y + turned_y, height - sag + tilt + hip_height])
-                        x, y = self.footholds.select(
+                        x, y = self.footholds.select_at(
                             name,
                             touchdown,
-                            np.array([x, y]),
+                            x,
+                            y,
                             leg_yaw,
                             foot_height=self._clearance[name],
                             hip=self._test_hips(hip, leg_yaw),
                             latch=not stance and not placements,  # the next foothold of a swinging foot
-                        ).tolist()
-                    position = np.array([x, y, ground_at(x, y) + self._clearance[name]])
+                        )
+                    ground = ground_at(x, y)
+                    position = np.array([x, y, ground + self._clearance[name]])
                     rotation = self._rotation(yaw)
                 if not placements:  # the foot's current or next placement
                     planned_heights.append(position[2])
-                    grounds[name] = ground_at(float(position[0]), float(position[1]))
+                    grounds[name] = ground if touchdown > time else ground_at(float(position[0]), float(position[1]))
                 placements.append(ContactPhase(touchdown, lift_off, position, rotation))
             phases[name] = tuple(placements)
             if not stance and placements:
