@@ -168,7 +168,8 @@ class FootholdDecision:
         level: float | None,
         tolerance: float,
     ) -> bool:
-        """:meth:`holds_for` with the nominal point as two floats (x, y) [m]."""
+        """:meth:`holds_for` with the nominal point as two floats (x, y) [m]
+        (``hip`` may be flat floats: (x, y, z) of one hip, or of several in a row)."""
         if foot_height != self.foot_height or level != self.level or (hip is None) != (self.hip is None):
             return False
         nominal_x, nominal_y = self._nominal
@@ -176,7 +177,12 @@ class FootholdDecision:
             return False
         if hip is None:
             return True
-        return hip.shape == self.hip.shape and all(abs(a - b) <= tolerance for a, b in zip(hip.ravel().tolist(), self._hip))
+        if not isinstance(hip, tuple):
+            hip = np.asarray(hip, float)
+            if hip.shape != self.hip.shape:
+                return False
+            hip = hip.ravel().tolist()
+        return len(hip) == len(self._hip) and all(abs(a - b) <= tolerance for a, b in zip(hip, self._hip))
 
     def foothold(self, nominal: np.ndarray) -> np.ndarray:
         """The foothold (x, y) [m] for the nominal point ``nominal``: the
@@ -231,6 +237,7 @@ class FootholdSelector:
         self._levels: dict[tuple[str, int], float] = {}
         self._choices: dict[tuple[str, int], np.ndarray] = {}
         self._decisions: dict[tuple[str, int], FootholdDecision] = {}
+        self._earliest = math.inf  # the earliest touchdown key kept (or less): forget_before has nothing before it
         self.decisions_made = 0
         """Searches run by :meth:`select` (the others reused a decision)."""
         def offsets(largest: float) -> np.ndarray:  # ±step, ±2 step, ... up to largest, nearest first
@@ -440,11 +447,13 @@ class FootholdSelector:
         heading: float,
         *,
         foot_height: float,
-        hip: np.ndarray | None = None,
+        hip: np.ndarray | tuple[float, ...] | None = None,
         latch: bool = False,
     ) -> tuple[float, float]:
         """:meth:`select` for the nominal point (x, y) [m] as two floats, the
-        foothold as two floats (the nominal point when not :attr:`enabled`)."""
+        foothold as two floats (the nominal point when not :attr:`enabled`);
+        ``hip`` may also be flat floats, (x, y, z) of one hip (a (3,) array
+        for the search) or of several ((k, 3))."""
         if not self.enabled:
             return x, y
         key = (name, int(round(touchdown * 1e6)))
@@ -453,8 +462,11 @@ class FootholdSelector:
         if decision is None or not decision.holds_at(
             x, y, hip, heading, foot_height=foot_height, level=level, tolerance=self.reuse_tolerance
         ):
+            if isinstance(hip, tuple):
+                hip = np.array(hip) if len(hip) == 3 else np.array(hip).reshape(-1, 3)
             decision = self._decide(key, np.array([x, y]), heading, foot_height=foot_height, hip=hip, level=level)
             self._decisions[key] = decision
+            self._earliest = min(self._earliest, key[1])
             self.decisions_made += 1
         choice = decision.foothold_at(x, y)
         if latch:
@@ -464,14 +476,18 @@ class FootholdSelector:
             if key not in self._levels:
                 self._levels[key] = self.heights.at(*choice)
             self._choices[key] = np.array(choice)
+            self._earliest = min(self._earliest, key[1])
         return choice
 
     def forget_before(self, time: float) -> None:
         """Drop what is kept for placements touching down before ``time`` [s]."""
         limit = round(time * 1e6)
+        if limit <= self._earliest:
+            return
         for kept in (self._decisions, self._levels, self._choices):
             for key in [key for key in kept if key[1] < limit]:
                 del kept[key]
+        self._earliest = min((key[1] for kept in (self._decisions, self._levels, self._choices) for key in kept), default=math.inf)
 
     def _decide(
         self,

@@ -252,8 +252,10 @@ class GaitPlanner(TrajectoryPlanner):
         pitch = self._pitch
 
         provisional = reference(HeightProfile.constant(current_height))
-        velocity_error = state.com_velocity[:2] - provisional.horizontal_velocity(time)
-        capture = config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2]) * velocity_error
+        reference_x, reference_y = provisional.horizontal_velocity_xy(time)
+        measured_x, measured_y = state.com_velocity[:2].tolist()
+        gain = config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2])
+        capture_x, capture_y = gain * (measured_x - reference_x), gain * (measured_y - reference_y)
 
         # How far the body is below its reference now (a load the controllers
         # do not know about): the hips will be that much lower at touchdown.
@@ -267,67 +269,63 @@ class GaitPlanner(TrajectoryPlanner):
         phases: dict[str, tuple[ContactPhase, ...]] = {}
         swings = {}
         planned_heights, grounds = [], {}
-        self.footholds.forget_before(time)
-        ground_at = self.footholds.heights.at
-        stances = {name: gait.in_stance(name, time) for name in self.corners}
-        windows = {name: gait.stance_intervals(name, time, time + config.horizon_s) for name in self.corners}
-        # The reference CoM at mid-stance and at touchdown of every future
-        # placement of every foot, in one call (elementwise: the same numbers
-        # as one call per foot).
-        future_times: list[float] = []
-        for intervals in windows.values():
-            future = [(touchdown, lift_off) for touchdown, lift_off in intervals if touchdown > time]
-            future_times.extend(0.5 * (touchdown + lift_off) for touchdown, lift_off in future)
-            future_times.extend(touchdown for touchdown, _ in future)
-        horizontal = provisional.horizontal(future_times).tolist() if future_times else []
-        capture_x, capture_y = capture.tolist()
-        hip_height = rules.hip_height
-        used = 0
+        footholds = self.footholds
+        footholds.forget_before(time)
+        ground_at = footholds.heights.at
+        # Every foot's stances in the horizon, and the reference CoM at
+        # mid-stance and at touchdown of every future placement in one call
+        # (elementwise: the same numbers as one call per foot).
+        windows, future_times = [], []
         for name in self.corners:
-            stance = stances[name]
+            intervals = gait.stance_intervals(name, time, time + config.horizon_s)
+            future = [(touchdown, lift_off) for touchdown, lift_off in intervals if touchdown > time]
+            windows.append((name, gait.in_stance(name, time), intervals, len(future)))
+            future_times.extend([0.5 * (touchdown + lift_off) for touchdown, lift_off in future])
+            future_times.extend([touchdown for touchdown, _ in future])
+        horizontal = provisional.horizontal(future_times).tolist() if future_times else []
+        used = 0
+        standing_rotation = self._rotation(self.heading(time))
+        hip_levels: dict[float, tuple[float, float]] = {}  # touchdown -> height and pitch then (:meth:`_hip_at`)
+        for name, stance, intervals, count in windows:
+            clearance = self._clearance[name]
             if stance:
                 self._lift_off[name] = (time, np.array(state.contact_positions[name], float))
             placements = []
-            intervals = windows[name]
-            count = sum(touchdown > time for touchdown, _ in intervals)
-            mids, touchdowns = horizontal[used : used + count], horizontal[used + count : used + 2 * count]
+            index = used
             used += 2 * count
-            index = 0
             for touchdown, lift_off in intervals:
                 if touchdown <= time:
-                    position = np.array(state.contact_positions[name], float)
-                    rotation = self._rotation(self.heading(time))
+                    position = state.contact_positions[name]
+                    rotation = standing_rotation
+                    if not placements:
+                        planned_heights.append(float(position[2]))
+                        grounds[name] = ground_at(float(position[0]), float(position[1]))
                 else:
-                    middle = 0.5 * (touchdown + lift_off)
-                    (com_x, com_y), (hip_x, hip_y) = mids[index], touchdowns[index]
+                    (com_x, com_y), (hip_x, hip_y) = horizontal[index], horizontal[index + count]
                     index += 1
-                    yaw = provisional.heading_at(middle)
+                    yaw = provisional.heading_at(0.5 * (touchdown + lift_off))
                     turned_x, turned_y = self._turned_hip(name, yaw)
                     x, y = com_x + turned_x + capture_x, com_y + turned_y + capture_y
-                    if self.footholds.enabled:
+                    if footholds.enabled:
                         leg_yaw = yaw + heading_error
-                        # Where the hip will be at touchdown (:meth:`_hip_at`).
-                        turned_x, turned_y = self._turned_hip(name, provisional.heading_at(touchdown))
-                        height, _ = self._height.state(touchdown)  # the previous call's profiles
-                        pitch_then, _ = self._pitch.state(touchdown)
-                        tilt = -math.sin(pitch_then) * self._hip_x[name]  # nose down: front hips lower
-                        hip = np.array([hip_x + turned_x, hip_y + turned_y, height - sag + tilt + hip_height])
-                        x, y = self.footholds.select_at(
+                        hip = self._hip_at(provisional, hip_x, hip_y, name, touchdown, sag, levels=hip_levels)
+                        hips = self._test_hips(hip, leg_yaw)
+                        x, y = footholds.select_at(
                             name,
                             touchdown,
                             x,
                             y,
                             leg_yaw,
-                            foot_height=self._clearance[name],
-                            hip=self._test_hips(hip, leg_yaw),
+                            foot_height=clearance,
+                            hip=hips,
                             latch=not stance and not placements,  # the next foothold of a swinging foot
                         )
                     ground = ground_at(x, y)
-                    position = np.array([x, y, ground + self._clearance[name]])
+                    position = (x, y, ground + clearance)
                     rotation = self._rotation(yaw)
-                if not placements:  # the foot's current or next placement
-                    planned_heights.append(position[2])
-                    grounds[name] = ground if touchdown > time else ground_at(float(position[0]), float(position[1]))
+                    if not placements:  # the foot's next placement
+                        planned_heights.append(position[2])
+                        grounds[name] = ground
                 placements.append(ContactPhase(touchdown, lift_off, position, rotation))
             phases[name] = tuple(placements)
             if not stance and placements:
@@ -405,30 +403,43 @@ class GaitPlanner(TrajectoryPlanner):
         return self.config.pitch_gain * math.atan2(drop, self._pitch_base)
 
     def _hip_at(
-        self, reference: VelocityCommandTrajectory, com_xy: np.ndarray, name: str, time: float, sag: float = 0.0
-    ) -> np.ndarray:
+        self,
+        reference: VelocityCommandTrajectory,
+        com_x: float,
+        com_y: float,
+        name: str,
+        time: float,
+        sag: float = 0.0,
+        *,
+        levels: dict[float, tuple[float, float]] | None = None,
+    ) -> tuple[float, float, float]:
         """Where ``name``'s hip will be at ``time`` [m]: above its nominal foot
-        position (the stance at reset) relative to the reference CoM ``com_xy``
-        then, ``footholds.hip_height`` above the current height profile at
-        ``time`` (the body rises or comes down with the steps) less ``sag``
-        (how far the measured CoM is below its reference now)."""
-        xy = com_xy + yaw_rotation(reference.heading_at(time))[:2, :2] @ self._hips[name]
-        height, _ = self._height.state(time)  # the previous call's profiles, not replaced yet
-        pitch, _ = self._pitch.state(time)
-        tilt = -math.sin(pitch) * float(self._hips[name][0])  # nose down: front hips lower
-        return np.array([xy[0], xy[1], height - sag + tilt + self.config.footholds.hip_height])
+        position (the stance at reset) relative to the reference CoM
+        (``com_x``, ``com_y``) then, ``footholds.hip_height`` above the current
+        height profile at ``time`` (the body rises or comes down with the
+        steps) less ``sag`` (how far the measured CoM is below its reference
+        now). ``levels``: the profiles' height and pitch per time, filled and
+        reused within one planner call (feet touching down together)."""
+        turned_x, turned_y = self._turned_hip(name, reference.heading_at(time))
+        kept = None if levels is None else levels.get(time)
+        if kept is None:
+            # The previous call's profiles, not replaced yet.
+            kept = self._height.state(time)[0], self._pitch.state(time)[0]
+            if levels is not None:
+                levels[time] = kept
+        height, pitch = kept
+        tilt = -math.sin(pitch) * self._hip_x[name]  # nose down: front hips lower
+        return com_x + turned_x, com_y + turned_y, height - sag + tilt + self.config.footholds.hip_height
 
-    def _test_hips(self, hip: np.ndarray, heading: float) -> np.ndarray:
-        """The hip positions the foothold's leg test is made from [m]: the
-        expected ``hip`` (3,), and with ``hip_drop`` or ``hip_back`` also one
-        lower and further back along ``heading``, (2, 3)."""
+    def _test_hips(self, hip: tuple[float, float, float], heading: float) -> tuple[float, ...]:
+        """The hip positions the foothold's leg test is made from [m], flat:
+        the expected ``hip`` (x, y, z), and with ``hip_drop`` or ``hip_back``
+        also one lower and further back along ``heading`` (6 numbers)."""
         rules = self.config.footholds
         if rules.hip_drop == 0.0 and rules.hip_back == 0.0:
             return hip
-        x, y, z = hip.tolist()
-        return np.array(
-            [[x, y, z], [x - rules.hip_back * math.cos(heading), y - rules.hip_back * math.sin(heading), z - rules.hip_drop]]
-        )
+        x, y, z = hip
+        return (x, y, z, x - rules.hip_back * math.cos(heading), y - rules.hip_back * math.sin(heading), z - rules.hip_drop)
 
     def _swing_to(
         self, name: str, lift_time: float, lift_position: np.ndarray, landing: ContactPhase

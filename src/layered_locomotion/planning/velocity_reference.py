@@ -140,8 +140,13 @@ class VelocityCommandTrajectory(ComTrajectory):
         return xy
 
     def horizontal_velocity(self, time: float) -> np.ndarray:
-        """CoM velocity x, y [m/s] at ``time``, (2,): :meth:`sample`'s, the
-        same operations on Python floats (numpy's ``cos``, ``sin`` and ``exp``,
+        """CoM velocity x, y [m/s] at ``time``, (2,): :meth:`sample`'s,
+        without the rest of a reference (:meth:`horizontal_velocity_xy`)."""
+        return np.array(self.horizontal_velocity_xy(time))
+
+    def horizontal_velocity_xy(self, time: float) -> tuple[float, float]:
+        """:meth:`horizontal_velocity` as two floats: :meth:`sample`'s
+        operations on Python floats (numpy's ``cos``, ``sin`` and ``exp``,
         whose values a one-element array would give)."""
         tau = max(time - self.start_time, 0.0)
         moving = 1.0 if time >= self.start_time else 0.0
@@ -153,7 +158,7 @@ class VelocityCommandTrajectory(ComTrajectory):
             rate = self.path_rate * float(np.exp(-self.path_rate * tau))
             offset_x, offset_y = self.path_offset.tolist()
             velocity_x, velocity_y = velocity_x + rate * offset_x, velocity_y + rate * offset_y
-        return np.array([velocity_x, velocity_y])
+        return velocity_x, velocity_y
 
     def sample(self, times: Sequence[float] | np.ndarray) -> CentroidalReference:
         times = np.atleast_1d(np.asarray(times, dtype=float))
