@@ -566,6 +566,16 @@ class FootholdSelector:
         knee backwards passes), widened by the leg's half width."""
         back = -np.array([math.cos(heading), math.sin(heading)])
         side = LEG_HALF_WIDTH * np.array([back[1], -back[0]])
+        # Ground of one level under the whole grid (a rectangle holding it):
+        # every sample has the height at the start.
+        (start_x, start_y), (end_x, end_y) = np.asarray(start, float)[:2].tolist(), np.asarray(end, float)[:2].tolist()
+        shift_x, shift_y = (max(behind, 0.0) * back).tolist()
+        side_x, side_y = np.abs(side).tolist()
+        lower = np.array([min(start_x, end_x) + min(shift_x, 0.0) - side_x, min(start_y, end_y) + min(shift_y, 0.0) - side_y])
+        upper = np.array([max(start_x, end_x) + max(shift_x, 0.0) + side_x, max(start_y, end_y) + max(shift_y, 0.0) + side_y])
+        if self.heights.uniform(lower, upper):
+            level = self.heights.at(start_x, start_y)
+            return level, level
         s = np.linspace(0.0, 1.0, samples)
         xs = start[0] + s * (end[0] - start[0])
         ys = start[1] + s * (end[1] - start[1])

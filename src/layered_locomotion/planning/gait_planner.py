@@ -521,6 +521,8 @@ class GaitPlanner(TrajectoryPlanner):
     def _clear_swing_options(self, name: str, swing: SwingTrajectory, own: dict | None) -> dict | None:
         """The keyword arguments of :meth:`_clear_swing`'s choice for ``swing``
         (``own``: those ``swing`` was built with, returned when it is chosen)."""
+        if own is not None and self._plain_swing_clear(swing, own):
+            return own
         foot_height = self._clearance[name]
         ends = [self.footholds.heights.at(float(p[0]), float(p[1])) for p in (swing.start, swing.end)]
         best, best_count = own, -1
@@ -552,6 +554,28 @@ class GaitPlanner(TrajectoryPlanner):
             if count > best_count:
                 best, best_count = options, count
         return best
+
+    def _plain_swing_clear(self, swing: SwingTrajectory, options: dict) -> bool:
+        """``True`` when ``swing``, built with ``options``, is sure to pass
+        :meth:`_clear_swing_options`'s test as its first variant (which then
+        chooses it), without sampling it: a plain swing (rise and fall half
+        the swing each, no speed at either end: its height rises from the
+        lift-off's and falls to the touchdown's monotonically) between ends
+        less than ``STEP_HEIGHT`` apart in height, over ground of one level
+        (:meth:`GroundHeights.uniform`) on the rectangle spanned by its ends,
+        which holds its whole path (the horizontal blend goes from one end to
+        the other). ``False`` when that does not settle it."""
+        if (
+            "rise_fraction" in options
+            or options.get("lift_velocity", 0.0) != 0.0
+            or options.get("touchdown_velocity", 0.0) != 0.0
+            or abs(float(swing.end[2] - swing.start[2])) > STEP_HEIGHT
+        ):
+            return False
+        (start_x, start_y), (end_x, end_y) = swing.start[:2].tolist(), swing.end[:2].tolist()
+        lower = np.array([min(start_x, end_x), min(start_y, end_y)])
+        upper = np.array([max(start_x, end_x), max(start_y, end_y)])
+        return self.footholds.heights.uniform(lower, upper)
 
     def _swing_variants(self, swing: SwingTrajectory):
         """(shape or ``None`` for ``swing``'s own, extra apex [m]) to try in

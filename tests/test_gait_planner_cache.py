@@ -1,0 +1,238 @@
+"""The gait planner's caches and shortcuts give what computing afresh gives,
+bit for bit: per-heading values (a new heading, a new command, new hips at a
+reset), foothold decisions kept per placement, the one-level shortcuts of the
+swing and path tests on stairs, and the float paths of the reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from layered_locomotion.config.layer import BuildContext
+from layered_locomotion.config.robot import ContactSpec, FloatingMassRobot
+from layered_locomotion.config.scenario import ScenarioConfig
+from layered_locomotion.messages import CentroidalState, ContactPhase, RobotState
+from layered_locomotion.planning.footholds import FootholdSelector
+from layered_locomotion.planning.gait_planner import mean
+from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
+from layered_locomotion.planning.swing import SwingTrajectory
+from layered_locomotion.planning.velocity_reference import HeightProfile, VelocityCommandTrajectory
+
+HIPS = {"FL": (0.24, 0.13), "FR": (0.24, -0.13), "RL": (-0.24, 0.13), "RR": (-0.24, -0.13)}
+STAIRS = {"kind": "pyramid_stairs", "rise": 0.08, "go": 0.3, "levels": 2, "top_size": 0.6, "center": (0.9, 0.0)}
+RADIUS = 0.02  # the feet's height above the ground when standing
+
+
+def build_planner(*, terrain: dict | None = None, **options):
+    robot = FloatingMassRobot(mass=20.0, contacts=[ContactSpec(name=n, corners=[(0, 0, 0)]) for n in HIPS])
+    scenario = ScenarioConfig(terrain=terrain) if terrain is not None else ScenarioConfig()
+    context = BuildContext(robot=robot, scenario=scenario, base_dt=0.001, period_ticks=20, rng=np.random.default_rng(0))
+    return GaitPlannerConfig(**options).build(context)
+
+
+def state_at(time: float, com: np.ndarray, velocity: np.ndarray, *, spread: float = 1.0, ground=None) -> RobotState:
+    feet = {}
+    for name, (x, y) in HIPS.items():
+        fx, fy = com[0] + spread * x, com[1] + spread * y
+        feet[name] = np.array([fx, fy, (0.0 if ground is None else ground(fx, fy)) + RADIUS])
+    return RobotState(
+        tick=int(round(time * 1000)), time=time, mass=20.0,
+        centroidal=CentroidalState(np.asarray(com, float), 20.0 * np.asarray(velocity, float), np.zeros(3)),
+        contact_positions=feet, contact_rotations={n: np.eye(3) for n in feet},
+        contacts_active={n: True for n in feet},
+    )
+
+
+def walk(*, speed: float, seconds: float, seed: int, ground=None, spread: float = 1.0) -> list[RobotState]:
+    """Measured states of a body walking at about ``speed`` [m/s] (noisy
+    position and velocity), at 50 Hz from t = 0."""
+    rng = np.random.default_rng(seed)
+    states, com = [], np.array([0.0, 0.0, 0.4])
+    for tick in range(int(seconds * 50)):
+        time = tick * 0.02
+        velocity = np.array([speed if time >= 0.2 else 0.0, 0.0, 0.0]) + rng.normal(0.0, 0.03, 3)
+        com = com + 0.02 * velocity * [1, 1, 0] + [0.0, 0.0, rng.normal(0.0, 0.002)]
+        states.append(state_at(time, com, velocity, spread=spread, ground=ground))
+    return states
+
+
+def flat(output, *, samples: int = 21) -> np.ndarray:
+    """Every number of a plan: phases, the CoM reference and the swings sampled over the horizon."""
+    plan, values = output.contact_plan, []
+    for name in sorted(plan.phases):
+        for phase in plan.phases[name]:
+            values.extend([phase.start_time, phase.end_time, *phase.position, *np.ravel(phase.rotation)])
+    reference = output.com_trajectory
+    times = reference.start_time + np.linspace(-0.05, 1.0, samples)
+    sampled = reference.sample(times)
+    values.extend(np.ravel(sampled.com_position))
+    values.extend(np.ravel(sampled.com_velocity))
+    values.extend(reference.heading_at(t) for t in times.tolist())
+    values.extend(reference.pitch_at(t) for t in times.tolist())
+    for name in sorted(output.swing_trajectories):
+        swing = output.swing_trajectories[name]
+        for time in np.linspace(swing.start_time, swing.end_time, samples).tolist():
+            sample = swing.sample(time)
+            values.extend([*sample.position, *sample.velocity])
+    return np.array(values, float)
+
+
+def same(a, b) -> bool:
+    return a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
+
+
+@pytest.mark.parametrize("terrain", [None, STAIRS], ids=["flat", "stairs"])
+@pytest.mark.parametrize("yaw_rate", [0.0, 0.4])
+def test_per_heading_values_are_what_computing_them_again_gives(terrain, yaw_rate):
+    """The turned hips, rotations, path velocity and normal kept per heading:
+    a planner whose cache is emptied before every call plans the same, bit
+    for bit, through the start (the command changes from rest to walking)
+    and, turning, with a new heading at every call."""
+    options = dict(forward_speed=0.3, lateral_speed=0.05, yaw_rate=yaw_rate, start_time=0.2, path_gain=1.0)
+    kept, fresh = build_planner(terrain=terrain, **options), build_planner(terrain=terrain, **options)
+    states = walk(speed=0.3, seconds=2.0, seed=1)
+    for planner in (kept, fresh):
+        planner.reset(initial_state=states[0])
+    for state in states:
+        fresh._turned_hips.clear()
+        made = kept.step(state, tick=state.tick, time=state.time)
+        again = fresh.step(state, tick=state.tick, time=state.time)
+        assert same(flat(made), flat(again)), state.time
+    assert len(kept._turned_hips) > 0
+
+
+def test_a_reset_with_other_hips_drops_the_kept_values():
+    """New hips at a reset (feet further apart): the plan is a new planner's, not one from the old hips."""
+    options = dict(forward_speed=0.3, start_time=0.2)
+    reused, new = build_planner(**options), build_planner(**options)
+    narrow, wide = walk(speed=0.3, seconds=1.0, seed=2), walk(speed=0.3, seconds=1.0, seed=2, spread=1.3)
+    reused.reset(initial_state=narrow[0])
+    for state in narrow:
+        reused.step(state, tick=state.tick, time=state.time)
+    reused.reset(initial_state=wide[0])
+    new.reset(initial_state=wide[0])
+    for state in wide:
+        assert same(flat(reused.step(state, tick=state.tick, time=state.time)),
+                    flat(new.step(state, tick=state.tick, time=state.time)))
+
+
+def stairs_planner(**options):
+    planner = build_planner(terrain=STAIRS, **options)
+    planner.reset(initial_state=state_at(0.0, np.array([0.0, 0.0, 0.4]), np.zeros(3)))
+    return planner
+
+
+def test_on_stairs_a_reset_drops_the_kept_decisions_and_swing_shapes():
+    """A planner on stairs run, reset and run again on the same states plans
+    as a new one, bit for bit (its foothold decisions and swing shapes are
+    not carried over), and it did keep decisions while walking."""
+    ground = stairs_planner().footholds.heights.at
+    states = walk(speed=0.3, seconds=3.0, seed=3, ground=ground)
+    reused, new = build_planner(terrain=STAIRS, forward_speed=0.3, start_time=0.2), None
+    reused.reset(initial_state=states[0])
+    for state in states:
+        reused.step(state, tick=state.tick, time=state.time)
+    searches = reused.footholds.decisions_made
+    assert 0 < searches < 8 * len(states)  # fewer searches than placements planned
+    reused.reset(initial_state=states[0])
+    new = build_planner(terrain=STAIRS, forward_speed=0.3, start_time=0.2)
+    new.reset(initial_state=states[0])
+    for state in states:
+        assert same(flat(reused.step(state, tick=state.tick, time=state.time)),
+                    flat(new.step(state, tick=state.tick, time=state.time)))
+
+
+def test_forget_before_drops_a_placement_kept_after_a_later_one():
+    """``forget_before`` skips its scan while nothing kept is old enough; a
+    placement kept later but touching down earlier is still dropped in time."""
+    selector = stairs_planner().footholds
+    hip = np.array([0.3, 0.0, 0.4])
+    selector.select("FL", 1.0, np.array([0.3, 0.0]), 0.0, foot_height=RADIUS, hip=hip, latch=True)
+    selector.forget_before(0.5)
+    selector.select("FL", 0.8, np.array([0.3, 0.0]), 0.0, foot_height=RADIUS, hip=hip, latch=True)
+    selector.forget_before(0.9)
+    assert [key[1] for key in selector._decisions] == [1_000_000]
+    assert [key[1] for key in selector._levels] == [1_000_000]
+
+
+def test_select_at_is_select_on_floats():
+    """The float entry point decides as the array one, on a fresh selector each."""
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        nominal = np.array([rng.uniform(0.0, 1.6), rng.uniform(-0.6, 0.6)])
+        hip = np.array([nominal[0] - 0.05, nominal[1], rng.uniform(0.35, 0.5)])
+        heading = rng.uniform(-0.3, 0.3)
+        one, other = stairs_planner().footholds, stairs_planner().footholds
+        chosen = one.select("FL", 1.0, nominal, heading, foot_height=RADIUS, hip=hip, latch=True)
+        floats = other.select_at("FL", 1.0, *nominal.tolist(), heading, foot_height=RADIUS, hip=tuple(hip.tolist()),
+                                 latch=True)
+        assert chosen.tolist() == list(floats)
+
+
+def test_path_height_over_one_level_is_the_sampled_grid():
+    """The one-level shortcut of ``path_height`` gives the sampled grid's
+    highest and lowest ground, over treads and across edges."""
+    selector = stairs_planner().footholds
+    sampled = FootholdSelector(selector.terrain, flat_radius=0.06, level_tolerance=0.01, thigh_length=0.25,
+                               calf_length=0.25, leg_clearance=0.04, max_shift=0.15)
+    sampled.heights.uniform = lambda lower, upper: False  # always the grid
+    rng, settled = np.random.default_rng(5), 0
+    for _ in range(400):
+        start = np.array([rng.uniform(-0.2, 2.0), rng.uniform(-0.8, 0.8), 0.0])
+        end = start + [rng.uniform(0.0, 0.25), rng.uniform(-0.05, 0.05), 0.0]
+        heading, behind = rng.uniform(-0.5, 0.5), rng.choice([0.0, 0.125])
+        lower = np.minimum(start[:2], end[:2]) - 0.2
+        settled += selector.heights.uniform(lower, np.maximum(start[:2], end[:2]) + 0.2)
+        assert selector.path_height(start, end, heading, behind=behind) == sampled.path_height(
+            start, end, heading, behind=behind
+        )
+    assert 0 < settled < 400  # both kinds of segment were tried
+
+
+def test_a_plain_swing_over_one_level_is_chosen_without_sampling_as_the_test_would():
+    """Whenever ``_plain_swing_clear`` settles a swing, the sampled test of
+    ``_clear_swing_options`` chooses that swing's own shape too."""
+    planner = build_planner(terrain=STAIRS)
+    states = walk(speed=0.3, seconds=0.1, seed=6)
+    planner.reset(initial_state=states[0])
+    ground = planner.footholds.heights.at
+    rng, settled, refused = np.random.default_rng(7), 0, 0
+    for _ in range(300):
+        sx, sy = rng.uniform(-0.2, 1.8), rng.uniform(-0.6, 0.6)
+        ex, ey = sx + rng.uniform(0.02, 0.3), sy + rng.uniform(-0.03, 0.03)
+        start = np.array([sx, sy, ground(sx, sy) + RADIUS + rng.uniform(-0.003, 0.003)])
+        landing = ContactPhase(0.3, 0.6, np.array([ex, ey, ground(ex, ey) + RADIUS]), np.eye(3))
+        own = planner._plain_swing_options("FL", start, landing)
+        swing = SwingTrajectory(start_time=0.1, end_time=0.3, start=start, end=landing.position, **own)
+        if planner._plain_swing_clear(swing, own):
+            settled += 1
+            planner._plain_swing_clear = lambda swing, options: False
+            assert planner._clear_swing_options("FL", swing, own) is own
+            del planner._plain_swing_clear
+        else:
+            refused += 1
+    assert settled > 0 and refused > 0
+
+
+def test_mean_is_numpys():
+    rng = np.random.default_rng(8)
+    for count in range(1, 11):
+        for _ in range(200):
+            values = rng.uniform(-0.3, 0.6, count).tolist()
+            assert mean(values) == float(np.mean(values))
+
+
+def test_horizontal_velocity_on_floats_is_the_samples():
+    rng = np.random.default_rng(9)
+    height = HeightProfile.constant(0.4)
+    for _ in range(300):
+        reference = VelocityCommandTrajectory(
+            start_time=1.0, origin=np.array([0.1, -0.2, 0.4]), heading=rng.uniform(-math.pi, math.pi),
+            body_velocity=(rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2)), yaw_rate=rng.choice([0.0, 0.3, -0.7]),
+            height=height, path_offset=rng.uniform(-0.1, 0.1, 2) if rng.uniform() < 0.7 else None,
+            path_rate=rng.choice([0.0, 1.0, 2.5]),
+        )
+        time = 1.0 + rng.choice([-0.1, 0.0, rng.uniform(0.0, 1.0)])
+        assert list(reference.horizontal_velocity_xy(time)) == reference.sample([time]).com_velocity[0, :2].tolist()
