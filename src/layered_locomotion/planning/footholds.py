@@ -105,7 +105,7 @@ class GroundHeights:
             return np.vectorize(lambda a, b: self.terrain(float(a), float(b)))(x, y)
         px, py = x[..., None], y[..., None]
         inside = (np.abs(px - self._centre[:, 0]) <= self._half[:, 0]) & (np.abs(py - self._centre[:, 1]) <= self._half[:, 1])
-        return np.max(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)
+        return np.maximum.reduce(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)  # np.max, without its wrapper
 
 
 @dataclass(frozen=True)
@@ -182,7 +182,12 @@ class FootholdDecision:
             if hip.shape != self.hip.shape:
                 return False
             hip = hip.ravel().tolist()
-        return len(hip) == len(self._hip) and all(abs(a - b) <= tolerance for a, b in zip(hip, self._hip))
+        kept = self._hip
+        if len(hip) != len(kept):
+            return False
+        if len(hip) == 3:  # one hip, the usual case: unrolled
+            return abs(hip[0] - kept[0]) <= tolerance and abs(hip[1] - kept[1]) <= tolerance and abs(hip[2] - kept[2]) <= tolerance
+        return all(abs(a - b) <= tolerance for a, b in zip(hip, kept))
 
     def foothold(self, nominal: np.ndarray) -> np.ndarray:
         """The foothold (x, y) [m] for the nominal point ``nominal``: the
@@ -230,6 +235,7 @@ class FootholdSelector:
         self.terrain = terrain
         self.heights = GroundHeights(terrain)
         self.flat_radius, self.level_tolerance = flat_radius, level_tolerance
+        self._ring = _RING * flat_radius  # the level test's points around a foothold [m]
         self.thigh_length, self.calf_length, self.leg_clearance = thigh_length, calf_length, leg_clearance
         self.max_shift, self.step = max_shift, step
         self.enabled = bool(terrain.boxes) and max_shift > 0
@@ -318,7 +324,7 @@ class FootholdSelector:
         heights = self.heights(points[..., 0, None] + offsets[:, 0], points[..., 1, None] + offsets[:, 1])
         higher = heights > ground[:, None, None] + self.level_tolerance
         margin = np.where(higher, self.leg_clearance, LINK_MARGIN)
-        clear = np.all(heights + margin <= points[..., 2, None], axis=(1, 2))
+        clear = np.logical_and.reduce(heights + margin <= points[..., 2, None], axis=(1, 2))
         return reach & clear
 
     def _valid_on_one_level(
@@ -378,9 +384,9 @@ class FootholdSelector:
     def _level_around(self, xy: np.ndarray, ground: np.ndarray) -> np.ndarray:
         """(n,) booleans: the ground within ``flat_radius`` of each of ``xy``
         (n, 2) is within ``level_tolerance`` of ``ground`` (n,) there."""
-        ring = _RING * self.flat_radius
+        ring = self._ring
         around = self.heights(xy[:, 0, None] + ring[:, 0], xy[:, 1, None] + ring[:, 1])
-        return np.all(np.abs(around - ground[:, None]) <= self.level_tolerance, axis=1)
+        return np.logical_and.reduce(np.abs(around - ground[:, None]) <= self.level_tolerance, axis=1)
 
     def _legs_clear_at(
         self, xy: np.ndarray, ground: np.ndarray, *, foot_height: float, hip: np.ndarray, heading: float
