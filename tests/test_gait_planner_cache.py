@@ -236,3 +236,25 @@ def test_horizontal_velocity_on_floats_is_the_samples():
         )
         time = 1.0 + rng.choice([-0.1, 0.0, rng.uniform(0.0, 1.0)])
         assert list(reference.horizontal_velocity_xy(time)) == reference.sample([time]).com_velocity[0, :2].tolist()
+
+
+@pytest.mark.parametrize("hips", [1, 2])
+def test_the_leg_test_of_some_candidates_is_theirs_among_the_whole_chunk(hips):
+    """The search tests the legs of a chunk's candidates left after the ground
+    tests only; their results are those of the whole chunk's test, bit for bit."""
+    selector = stairs_planner().footholds
+    rng, differing_rows = np.random.default_rng(10), 0
+    for _ in range(200):
+        count = int(rng.integers(1, 9))
+        xy = np.column_stack([rng.uniform(0.0, 1.6, count), rng.uniform(-0.5, 0.5, count)])
+        ground = selector.heights(xy[:, 0], xy[:, 1])
+        hip = np.array([xy[0, 0] - 0.05, xy[0, 1], ground[0] + rng.uniform(0.3, 0.48)])
+        if hips == 2:
+            hip = np.stack([hip, hip - [0.08, 0.0, 0.03]])
+        heading = rng.uniform(-0.4, 0.4)
+        whole = selector._legs_clear_at(xy, ground, foot_height=RADIUS, hip=hip, heading=heading)
+        rows = np.flatnonzero(rng.uniform(size=count) < 0.6)
+        some = selector._legs_clear_at(xy, ground, foot_height=RADIUS, hip=hip, heading=heading, rows=rows)
+        assert some.tolist() == whole[rows].tolist()
+        differing_rows += len(set(whole.tolist())) > 1
+    assert differing_rows > 0  # chunks with clear and blocked legs were tried

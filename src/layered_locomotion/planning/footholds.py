@@ -286,12 +286,20 @@ class FootholdSelector:
         ground = np.array([self.terrain(float(foot[0]), float(foot[1]))])
         return bool(self._legs_clear(foot[None], ground, np.asarray(hip, float), heading)[0])
 
-    def _leg_points(self, feet: np.ndarray, hip: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
+    def _leg_points(
+        self, feet: np.ndarray, hip: np.ndarray, heading: float, *, rows: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(n,) within reach, and (n, samples, 3) points along the calf and the
-        thigh of each two-link leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3), knee backwards."""
+        thigh of each two-link leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3), knee backwards;
+        with ``rows`` (indices into the n legs) those legs' only, as computed among all n."""
         calf, thigh = self.calf_length, self.thigh_length
         forward = np.array([math.cos(heading), math.sin(heading)])
+        # numpy's product rounds each leg's number by the batch it is in, so
+        # it is taken over all n legs; the rest is elementwise.
         du = (hip[..., :2] - feet[:, :2]) @ forward
+        if rows is not None:
+            du, feet = du[rows], feet[rows]
+            hip = hip[rows] if hip.ndim == 2 else hip
         dw = hip[..., 2] - feet[:, 2]
         length = np.hypot(du, dw)
         reach = (length < calf + thigh) & (length > abs(calf - thigh))
@@ -310,14 +318,20 @@ class FootholdSelector:
         )
         return reach, points
 
-    def _legs_clear(self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray:
+    def _legs_clear(
+        self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float, *, rows: np.ndarray | None = None
+    ) -> np.ndarray:
         """(n,) booleans: each leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3) (standing on
         ``ground`` (n,)) is within reach, and its calf and thigh (and their
         sides) stay ``leg_clearance`` above ground higher than the foot's, and
-        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot)."""
+        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot);
+        with ``rows`` (indices into the n legs) those legs' booleans only,
+        the same as among all n (:meth:`_leg_points`)."""
         if self.calf_length <= 0 or self.thigh_length <= 0:
-            return np.ones(len(feet), bool)
-        reach, points = self._leg_points(feet, hip, heading)  # (n, samples, 3)
+            return np.ones(len(feet) if rows is None else len(rows), bool)
+        reach, points = self._leg_points(feet, hip, heading, rows=rows)  # (n, samples, 3)
+        if rows is not None:
+            ground = ground[rows]
         forward = np.array([math.cos(heading), math.sin(heading)])
         side = LEG_HALF_WIDTH * np.array([-forward[1], forward[0]])
         offsets = np.array([[0.0, 0.0], side, -side])
@@ -389,18 +403,30 @@ class FootholdSelector:
         return np.logical_and.reduce(np.abs(around - ground[:, None]) <= self.level_tolerance, axis=1)
 
     def _legs_clear_at(
-        self, xy: np.ndarray, ground: np.ndarray, *, foot_height: float, hip: np.ndarray, heading: float
+        self,
+        xy: np.ndarray,
+        ground: np.ndarray,
+        *,
+        foot_height: float,
+        hip: np.ndarray,
+        heading: float,
+        rows: np.ndarray | None = None,
     ) -> np.ndarray:
         """(n,) booleans: :meth:`_legs_clear` for feet at ``xy`` (n, 2),
-        ``foot_height`` above ``ground`` (n,), from ``hip`` (3,), or from each of (k, 3)."""
+        ``foot_height`` above ``ground`` (n,), from ``hip`` (3,), or from each
+        of (k, 3); with ``rows`` (indices into the n feet) those feet's only,
+        the same as among all n."""
         feet = np.column_stack([xy, ground + foot_height])
         hips = np.asarray(hip, float)
         if hips.ndim == 1:
-            return self._legs_clear(feet, ground, hips, heading)
+            return self._legs_clear(feet, ground, hips, heading, rows=rows)
         # Every hip position given, each with every foothold: one (n k) batch.
         count = len(hips)
-        clear = self._legs_clear(np.repeat(feet, count, axis=0), np.repeat(ground, count), np.tile(hips, (len(xy), 1)), heading)
-        return np.all(clear.reshape(len(xy), count), axis=1)
+        legs = None if rows is None else (np.asarray(rows)[:, None] * count + np.arange(count)).ravel()
+        clear = self._legs_clear(
+            np.repeat(feet, count, axis=0), np.repeat(ground, count), np.tile(hips, (len(xy), 1)), heading, rows=legs
+        )
+        return np.all(clear.reshape(-1, count), axis=1)
 
     def select(
         self,
@@ -517,7 +543,7 @@ class FootholdSelector:
         def first_valid(candidates: np.ndarray, leg_hip: np.ndarray | None) -> np.ndarray | None:
             # The ground tests of every candidate at once (elementwise: the
             # same results as chunk by chunk); the leg test only of chunks
-            # with a candidate left, a whole chunk at a time as valid_many makes it.
+            # with a candidate left.
             ground = self.heights(candidates[:, 0], candidates[:, 1])
             level_ok = self._level_around(candidates, ground)
             if level is not None:
@@ -527,11 +553,18 @@ class FootholdSelector:
                 if not ok.any():
                     continue
                 chunk = candidates[begin : begin + _CHUNK]
-                if leg_hip is not None:
-                    ok = ok & self._legs_clear_at(
-                        chunk, ground[begin : begin + _CHUNK], foot_height=foot_height, hip=leg_hip, heading=heading
-                    )
                 index = np.flatnonzero(ok)
+                if leg_hip is not None:
+                    # The leg test of the chunk (as valid_many makes it), for its candidates left.
+                    clear = self._legs_clear_at(
+                        chunk,
+                        ground[begin : begin + _CHUNK],
+                        foot_height=foot_height,
+                        hip=leg_hip,
+                        heading=heading,
+                        rows=index,
+                    )
+                    index = index[clear]
                 if index.size:
                     return chunk[index[0]]
             return None
