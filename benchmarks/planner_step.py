@@ -38,8 +38,10 @@ import importlib.util
 import json
 import pickle
 import pstats
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -130,20 +132,25 @@ def baseline_planner_class(commit: str) -> type:
             ["git", "-C", str(root), "show", f"{commit}:src/layered_locomotion/planning/{module}.py"],
             capture_output=True,
             text=True,
+            check=False,
         )
         if shown.returncode != 0:
             raise SystemExit(f"--baseline {commit}: {shown.stderr.strip()}")
         sources[module] = shown.stdout
     saved = {module: sys.modules.get(f"{package}.{module}") for module in BASELINE_MODULES}
+    folder = Path(tempfile.mkdtemp(prefix=f"planner_{commit[:12]}_"))
     try:
         for module, source in sources.items():
             name = f"{package}.{module}"
-            loaded = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader=None))
-            loaded.__file__ = f"{commit}:{module}.py"
+            path = folder / f"{module}.py"
+            path.write_text(source)
+            spec = importlib.util.spec_from_file_location(name, path)
+            loaded = importlib.util.module_from_spec(spec)
             sys.modules[name] = loaded
-            exec(compile(source, loaded.__file__, "exec"), loaded.__dict__)
+            spec.loader.exec_module(loaded)
         return sys.modules[f"{package}.gait_planner"].GaitPlanner
     finally:
+        shutil.rmtree(folder, ignore_errors=True)
         for module, kept in saved.items():
             if kept is None:
                 sys.modules.pop(f"{package}.{module}", None)

@@ -18,7 +18,10 @@ from layered_locomotion.planning.footholds import FootholdSelector
 from layered_locomotion.planning.gait_planner import mean
 from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
 from layered_locomotion.planning.swing import SwingTrajectory
-from layered_locomotion.planning.velocity_reference import HeightProfile, VelocityCommandTrajectory
+from layered_locomotion.planning.velocity_reference import (
+    HeightProfile,
+    VelocityCommandTrajectory,
+)
 
 HIPS = {"FL": (0.24, 0.13), "FR": (0.24, -0.13), "RL": (-0.24, 0.13), "RR": (-0.24, -0.13)}
 STAIRS = {"kind": "pyramid_stairs", "rise": 0.08, "go": 0.3, "levels": 2, "top_size": 0.6, "center": (0.9, 0.0)}
@@ -38,7 +41,7 @@ def state_at(time: float, com: np.ndarray, velocity: np.ndarray, *, spread: floa
         fx, fy = com[0] + spread * x, com[1] + spread * y
         feet[name] = np.array([fx, fy, (0.0 if ground is None else ground(fx, fy)) + RADIUS])
     return RobotState(
-        tick=int(round(time * 1000)), time=time, mass=20.0,
+        tick=round(time * 1000), time=time, mass=20.0,
         centroidal=CentroidalState(np.asarray(com, float), 20.0 * np.asarray(velocity, float), np.zeros(3)),
         contact_positions=feet, contact_rotations={n: np.eye(3) for n in feet},
         contacts_active={n: True for n in feet},
@@ -90,7 +93,7 @@ def test_per_heading_values_are_what_computing_them_again_gives(terrain, yaw_rat
     a planner whose cache is emptied before every call plans the same, bit
     for bit, through the start (the command changes from rest to walking)
     and, turning, with a new heading at every call."""
-    options = dict(forward_speed=0.3, lateral_speed=0.05, yaw_rate=yaw_rate, start_time=0.2, path_gain=1.0)
+    options = {"forward_speed": 0.3, "lateral_speed": 0.05, "yaw_rate": yaw_rate, "start_time": 0.2, "path_gain": 1.0}
     kept, fresh = build_planner(terrain=terrain, **options), build_planner(terrain=terrain, **options)
     states = walk(speed=0.3, seconds=2.0, seed=1)
     for planner in (kept, fresh):
@@ -105,7 +108,7 @@ def test_per_heading_values_are_what_computing_them_again_gives(terrain, yaw_rat
 
 def test_a_reset_with_other_hips_drops_the_kept_values():
     """New hips at a reset (feet further apart): the plan is a new planner's, not one from the old hips."""
-    options = dict(forward_speed=0.3, start_time=0.2)
+    options = {"forward_speed": 0.3, "start_time": 0.2}
     reused, new = build_planner(**options), build_planner(**options)
     narrow, wide = walk(speed=0.3, seconds=1.0, seed=2), walk(speed=0.3, seconds=1.0, seed=2, spread=1.3)
     reused.reset(initial_state=narrow[0])
@@ -258,3 +261,50 @@ def test_the_leg_test_of_some_candidates_is_theirs_among_the_whole_chunk(hips):
         assert some.tolist() == whole[rows].tolist()
         differing_rows += len(set(whole.tolist())) > 1
     assert differing_rows > 0  # chunks with clear and blocked legs were tried
+
+
+def reference_search(selector: FootholdSelector, nominal, heading, *, foot_height, hip, level):
+    """The search as its docstring states it, on ``valid_many`` chunk by chunk."""
+    along = np.array([math.cos(heading), math.sin(heading)])
+    across = np.array([-along[1], along[0]])
+    groups = (nominal[None], nominal + selector._offsets * along, nominal + selector._side_offsets * across)
+
+    def search(leg_hip):
+        for candidates in groups:
+            for begin in range(0, len(candidates), 8):
+                chunk = candidates[begin : begin + 8]
+                ok = selector.valid_many(chunk, foot_height=foot_height, hip=leg_hip, heading=heading)
+                if level is not None:
+                    ok &= np.abs(selector.heights(chunk[:, 0], chunk[:, 1]) - level) <= selector.level_tolerance
+                if ok.any():
+                    return chunk[np.flatnonzero(ok)[0]]
+        return None
+
+    choice = search(hip)
+    if choice is None and hip is not None and np.ndim(hip) == 2:
+        choice = search(hip[0])
+    if choice is None:
+        choice = search(None)
+    return nominal if choice is None else choice
+
+
+@pytest.mark.parametrize("hips", [1, 2])
+def test_the_search_finds_what_testing_chunk_by_chunk_finds(hips):
+    """The search (ground tests of all candidates at once, leg tests of the
+    candidates left) chooses what valid_many chunk by chunk chooses, bit for
+    bit, near and far from edges, with and without a latched level."""
+    selector = stairs_planner().footholds
+    rng, moved = np.random.default_rng(11), 0
+    for trial in range(150):
+        nominal = np.array([rng.uniform(0.0, 1.6), rng.uniform(-0.5, 0.5)])
+        ground = selector.heights.at(*nominal.tolist())
+        hip = np.array([nominal[0] - rng.uniform(-0.1, 0.15), nominal[1], ground + rng.uniform(0.3, 0.5)])
+        if hips == 2:
+            hip = np.stack([hip, hip - [0.08, 0.0, 0.03]])
+        heading = rng.uniform(-0.4, 0.4)
+        level = None if trial % 3 else ground + rng.choice([0.0, 0.08])
+        decision = selector._decide(("FL", trial), nominal, heading, foot_height=RADIUS, hip=hip, level=level)
+        expected = reference_search(selector, nominal, heading, foot_height=RADIUS, hip=hip, level=level)
+        assert decision.choice.tolist() == expected.tolist()
+        moved += not np.array_equal(expected, nominal)
+    assert moved > 10  # many footholds were moved off an edge

@@ -540,25 +540,18 @@ class FootholdSelector:
             "level": level,
         }
 
-        def first_valid(candidates: np.ndarray, leg_hip: np.ndarray | None) -> np.ndarray | None:
-            # The ground tests of every candidate at once (elementwise: the
-            # same results as chunk by chunk); the leg test only of chunks
-            # with a candidate left.
-            ground = self.heights(candidates[:, 0], candidates[:, 1])
-            level_ok = self._level_around(candidates, ground)
-            if level is not None:
-                level_ok &= np.abs(ground - level) <= self.level_tolerance
+        def first_valid(group: int, leg_hip: np.ndarray | None) -> np.ndarray | None:
+            candidates, first = groups[group], starts[group]
             for begin in range(0, len(candidates), _CHUNK):  # nearest first, a few at a time
-                ok = level_ok[begin : begin + _CHUNK]
-                if not ok.any():
-                    continue
                 chunk = candidates[begin : begin + _CHUNK]
-                index = np.flatnonzero(ok)
+                index = np.flatnonzero(level_ok[first + begin : first + begin + len(chunk)])
+                if not index.size:
+                    continue
                 if leg_hip is not None:
                     # The leg test of the chunk (as valid_many makes it), for its candidates left.
                     clear = self._legs_clear_at(
                         chunk,
-                        ground[begin : begin + _CHUNK],
+                        ground[first + begin : first + begin + len(chunk)],
                         foot_height=foot_height,
                         hip=leg_hip,
                         heading=heading,
@@ -570,7 +563,7 @@ class FootholdSelector:
             return None
 
         def search(leg_hip: np.ndarray | None) -> np.ndarray | None:
-            for group in candidates:
+            for group in range(len(groups)):
                 choice = first_valid(group, leg_hip)
                 if choice is not None:
                     return choice
@@ -580,7 +573,15 @@ class FootholdSelector:
             return FootholdDecision(**inputs, choice=nominal, fixed=None)  # what the search finds first
         along = np.array([math.cos(heading), math.sin(heading)])
         across = np.array([-along[1], along[0]])
-        candidates = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
+        groups = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
+        starts = np.cumsum([0, *(len(group) for group in groups)]).tolist()
+        # The ground tests of every candidate of every group at once
+        # (elementwise: the same results as group by group, chunk by chunk).
+        candidates = np.concatenate(groups)
+        ground = self.heights(candidates[:, 0], candidates[:, 1])
+        level_ok = self._level_around(candidates, ground)
+        if level is not None:
+            level_ok &= np.abs(ground - level) <= self.level_tolerance
         choice = search(hip)
         if choice is None and hip is not None and np.ndim(hip) == 2 and len(hip) > 1:
             choice = search(np.asarray(hip[0], float))  # none clear from every hip: from the expected one
