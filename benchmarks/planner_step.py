@@ -23,9 +23,10 @@ commit COMMIT (``BASELINE_MODULES`` of ``layered_locomotion.planning``; the
 rest of the package is this tree's) and steps it in the same replay, call by
 call alternating with this one, so that both see the same load on the core:
 the JSON then has the baseline's figures, the ratios of this code's medians to
-the baseline's, and the number of calls whose whole output (every phase, the
-CoM reference and the swings sampled over the horizon) is not bit for bit the
-baseline's. ``--profile`` prints cProfile's top functions of one more replay to stderr.
+the baseline's, the median and p99 over the calls of each call's least time
+over the repeats (what it costs without the interruptions of other jobs), and
+the number of calls whose whole output (every phase, the CoM reference and
+the swings sampled over the horizon) is not bit for bit the baseline's. ``--profile`` prints cProfile's top functions of one more replay to stderr.
 Pin it to one core (``taskset -c 0``) to compare runs.
 """
 
@@ -258,6 +259,8 @@ def main(argv: list[str] | None = None) -> int:
             "least_median_us": float(np.median(least_mine)),
             "baseline_least_median_us": float(np.median(least_theirs)),
             "least_median_ratio": float(np.median(least_mine) / np.median(least_theirs)),
+            "least_p99_us": float(np.percentile(least_mine, 99)),
+            "baseline_least_p99_us": float(np.percentile(least_theirs, 99)),
             "outputs_differing_from_baseline": baseline_differing,
         }
     if args.profile:
