@@ -308,3 +308,18 @@ def test_the_search_finds_what_testing_chunk_by_chunk_finds(hips):
         assert decision.choice.tolist() == expected.tolist()
         moved += not np.array_equal(expected, nominal)
     assert moved > 10  # many footholds were moved off an edge
+
+
+def test_ground_heights_of_many_points_box_by_box_are_those_of_few():
+    """Many points are tested box by box, a few against every box at once:
+    the same heights, on treads, at edges and off the stairs."""
+    heights = stairs_planner().footholds.heights
+    rng = np.random.default_rng(12)
+    edges = [0.9 + sign * half for sign in (-1, 1) for half in (0.3, 0.6, 0.9)]
+    for shape in [(300,), (40, 16), (8, 20, 3)]:
+        x, y = rng.uniform(-0.2, 2.0, shape), rng.uniform(-1.0, 1.0, shape)
+        x.flat[: len(edges)] = edges  # exactly on the boxes' edges
+        many = heights(x, y)
+        few = np.array([heights(np.array([a]), np.array([b]))[0] for a, b in zip(x.ravel(), y.ravel())]).reshape(shape)
+        assert many.tolist() == few.tolist()
+        assert len(set(many.ravel().tolist())) >= 3  # several levels were hit

@@ -48,6 +48,10 @@ _CALF_SAMPLES = np.linspace(0.15, 1.0, 10)  # from just above the foot (which to
 _THIGH_SAMPLES = np.linspace(0.0, 1.0, 10)
 _CHUNK = 8  # candidate footholds tested per vectorised call
 
+BOX_LOOP_POINTS = 100
+"""From this many points :class:`GroundHeights` tests them box by box (quicker
+for many points), below it against every box at once (quicker for a few)."""
+
 
 class GroundHeights:
     """Vectorised :class:`TerrainHeight`: heights at many points at once
@@ -63,6 +67,10 @@ class GroundHeights:
             self.top = np.array([c[2] + h[2] for c, h, _ in boxes])
             self._centre, self._half = 0.5 * (lower + upper), 0.5 * (upper - lower)
             self._lower, self._upper = lower, upper
+            self._boxes_as_floats = [
+                (float(c[0]), float(c[1]), float(h[0]), float(h[1]), float(t))
+                for c, h, t in zip(self._centre, self._half, self.top)
+            ]
         # The same boxes as Python floats, for one point at a time.
         self._level_boxes = [
             (float(c[0]), float(c[1]), float(h[0]), float(h[1]), float(c[2] + h[2])) for c, h, _ in boxes
@@ -103,9 +111,20 @@ class GroundHeights:
             return np.zeros(np.broadcast(x, y).shape)
         if not self.level_only:
             return np.vectorize(lambda a, b: self.terrain(float(a), float(b)))(x, y)
-        px, py = x[..., None], y[..., None]
-        inside = (np.abs(px - self._centre[:, 0]) <= self._half[:, 0]) & (np.abs(py - self._centre[:, 1]) <= self._half[:, 1])
-        return np.maximum.reduce(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)  # np.max, without its wrapper
+        if np.broadcast(x, y).size < BOX_LOOP_POINTS:
+            px, py = x[..., None], y[..., None]
+            inside = (np.abs(px - self._centre[:, 0]) <= self._half[:, 0]) & (np.abs(py - self._centre[:, 1]) <= self._half[:, 1])
+            return np.maximum.reduce(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)  # np.max, without its wrapper
+        # Many points: box by box (numpy's reduction over a short last axis
+        # is slow); the same comparisons and the same maximum.
+        x, y = np.broadcast_arrays(x, y)
+        height = None
+        for centre_x, centre_y, half_x, half_y, top in self._boxes_as_floats:
+            inside = np.abs(x - centre_x) <= half_x
+            inside &= np.abs(y - centre_y) <= half_y
+            level = np.where(inside, top, 0.0)
+            height = level if height is None else np.maximum(height, level, out=height)
+        return np.maximum(height, 0.0, out=height)
 
 
 @dataclass(frozen=True)
