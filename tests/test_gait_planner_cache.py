@@ -99,11 +99,11 @@ def test_per_heading_values_are_what_computing_them_again_gives(terrain, yaw_rat
     for planner in (kept, fresh):
         planner.reset(initial_state=states[0])
     for state in states:
-        fresh._turned_hips.clear()
+        fresh._per_heading.clear()
         made = kept.step(state, tick=state.tick, time=state.time)
         again = fresh.step(state, tick=state.tick, time=state.time)
         assert same(flat(made), flat(again)), state.time
-    assert len(kept._turned_hips) > 0
+    assert len(kept._per_heading) > 0
 
 
 def test_a_reset_with_other_hips_drops_the_kept_values():

@@ -186,15 +186,15 @@ class GaitPlanner(TrajectoryPlanner):
         self._hip_x = {n: float(self._hips[n][0]) for n in self.corners}
         # Values that depend on a heading (and the hips, the command): kept
         # per exact heading, so a constant heading computes them once.
-        self._turned_hips: dict[tuple, object] = {}
+        self._per_heading: dict[tuple, object] = {}
         self._path = tuple(float(v) for v in com[:2])  # a point of the commanded path (lateral tracking)
         self._path_time: float | None = None
 
     def _remember(self, key: tuple, value) -> None:
         """Keep ``value`` under ``key`` in the per-heading cache (emptied when full)."""
-        if len(self._turned_hips) >= KEPT_YAWS:
-            self._turned_hips.clear()
-        self._turned_hips[key] = value
+        if len(self._per_heading) >= KEPT_YAWS:
+            self._per_heading.clear()
+        self._per_heading[key] = value
 
     def _turned_hip(self, name: str, yaw: float) -> tuple[float, float]:
         """``name``'s nominal hip offset turned by ``yaw`` [rad] (x, y) [m],
@@ -202,7 +202,7 @@ class GaitPlanner(TrajectoryPlanner):
         the numbers computing it again gives (under a constant heading the
         same few yaws come back at every call)."""
         key = (name, yaw, math.copysign(1.0, yaw))
-        turned = self._turned_hips.get(key)
+        turned = self._per_heading.get(key)
         if turned is None:
             turned = tuple((yaw_rotation(yaw)[:2, :2] @ self._hips[name]).tolist())
             self._remember(key, turned)
@@ -212,7 +212,7 @@ class GaitPlanner(TrajectoryPlanner):
         """``yaw_rotation(yaw)``, kept per yaw like :meth:`_turned_hip`
         (read only: a contact phase copies it)."""
         key = ("rotation", yaw, math.copysign(1.0, yaw))
-        rotation = self._turned_hips.get(key)
+        rotation = self._per_heading.get(key)
         if rotation is None:
             rotation = yaw_rotation(yaw)
             rotation.setflags(write=False)
@@ -377,7 +377,7 @@ class GaitPlanner(TrajectoryPlanner):
         """The commanded velocity in the world [m/s] (x, y), kept per heading
         and command (``yaw_rotation(heading)[:2, :2] @ command``)."""
         key = ("path", heading, math.copysign(1.0, heading), *command)
-        velocity = self._turned_hips.get(key)
+        velocity = self._per_heading.get(key)
         if velocity is None:
             velocity = tuple((yaw_rotation(heading)[:2, :2] @ np.asarray(command, float)).tolist())
             self._remember(key, velocity)
@@ -386,7 +386,7 @@ class GaitPlanner(TrajectoryPlanner):
     def _normal(self, heading: float) -> np.ndarray:
         """The unit vector left of ``heading`` (x, y), kept per heading."""
         key = ("normal", heading, math.copysign(1.0, heading))
-        normal = self._turned_hips.get(key)
+        normal = self._per_heading.get(key)
         if normal is None:
             normal = np.array([-math.sin(heading), math.cos(heading)])
             normal.setflags(write=False)
