@@ -48,6 +48,10 @@ _CALF_SAMPLES = np.linspace(0.15, 1.0, 10)  # from just above the foot (which to
 _THIGH_SAMPLES = np.linspace(0.0, 1.0, 10)
 _CHUNK = 8  # candidate footholds tested per vectorised call
 
+BOX_LOOP_POINTS = 100
+"""From this many points :class:`GroundHeights` tests them box by box (quicker
+for many points), below it against every box at once (quicker for a few)."""
+
 
 class GroundHeights:
     """Vectorised :class:`TerrainHeight`: heights at many points at once
@@ -63,6 +67,10 @@ class GroundHeights:
             self.top = np.array([c[2] + h[2] for c, h, _ in boxes])
             self._centre, self._half = 0.5 * (lower + upper), 0.5 * (upper - lower)
             self._lower, self._upper = lower, upper
+            self._boxes_as_floats = [
+                (float(c[0]), float(c[1]), float(h[0]), float(h[1]), float(t))
+                for c, h, t in zip(self._centre, self._half, self.top)
+            ]
         # The same boxes as Python floats, for one point at a time.
         self._level_boxes = [
             (float(c[0]), float(c[1]), float(h[0]), float(h[1]), float(c[2] + h[2])) for c, h, _ in boxes
@@ -103,9 +111,20 @@ class GroundHeights:
             return np.zeros(np.broadcast(x, y).shape)
         if not self.level_only:
             return np.vectorize(lambda a, b: self.terrain(float(a), float(b)))(x, y)
-        px, py = x[..., None], y[..., None]
-        inside = (np.abs(px - self._centre[:, 0]) <= self._half[:, 0]) & (np.abs(py - self._centre[:, 1]) <= self._half[:, 1])
-        return np.max(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)
+        if np.broadcast(x, y).size < BOX_LOOP_POINTS:
+            px, py = x[..., None], y[..., None]
+            inside = (np.abs(px - self._centre[:, 0]) <= self._half[:, 0]) & (np.abs(py - self._centre[:, 1]) <= self._half[:, 1])
+            return np.maximum.reduce(np.where(inside, self.top, 0.0), axis=-1, initial=0.0)  # np.max, without its wrapper
+        # Many points: box by box (numpy's reduction over a short last axis
+        # is slow); the same comparisons and the same maximum.
+        x, y = np.broadcast_arrays(x, y)
+        height = None
+        for centre_x, centre_y, half_x, half_y, top in self._boxes_as_floats:
+            inside = np.abs(x - centre_x) <= half_x
+            inside &= np.abs(y - centre_y) <= half_y
+            level = np.where(inside, top, 0.0)
+            height = level if height is None else np.maximum(height, level, out=height)
+        return np.maximum(height, 0.0, out=height)
 
 
 @dataclass(frozen=True)
@@ -130,6 +149,16 @@ class FootholdDecision:
     choice: np.ndarray | None
     fixed: np.ndarray | None
 
+    def __post_init__(self) -> None:
+        # The inputs as Python floats, and the shift, for the checks at every
+        # planner call (quicker than numpy for a few numbers; the same values).
+        object.__setattr__(self, "_nominal", tuple(self.nominal.tolist()))
+        object.__setattr__(self, "_hip", None if self.hip is None else tuple(self.hip.ravel().tolist()))
+        shift = None if self.choice is None else tuple((self.choice - self.nominal).tolist())
+        object.__setattr__(self, "_shift", shift)
+        object.__setattr__(self, "_choice", None if self.choice is None else tuple(self.choice.tolist()))
+        object.__setattr__(self, "_fixed", None if self.fixed is None else tuple(self.fixed.tolist()))
+
     def holds_for(
         self,
         nominal: np.ndarray,
@@ -144,28 +173,54 @@ class FootholdDecision:
         latched level, the nominal point and the hip within ``tolerance`` [m]
         (largest coordinate difference), the heading within ``tolerance``
         [rad] (what moves a point 1 m away by ``tolerance`` [m])."""
+        x, y = np.asarray(nominal, float)[:2].tolist()
+        return self.holds_at(x, y, hip, heading, foot_height=foot_height, level=level, tolerance=tolerance)
+
+    def holds_at(
+        self,
+        x: float,
+        y: float,
+        hip: np.ndarray | None,
+        heading: float,
+        *,
+        foot_height: float,
+        level: float | None,
+        tolerance: float,
+    ) -> bool:
+        """:meth:`holds_for` with the nominal point as two floats (x, y) [m]
+        (``hip`` may be flat floats: (x, y, z) of one hip, or of several in a row)."""
         if foot_height != self.foot_height or level != self.level or (hip is None) != (self.hip is None):
             return False
-        if abs(heading - self.heading) > tolerance:
-            return False
-        # Python floats: quicker than numpy for a few numbers.
-        if any(abs(a - b) > tolerance for a, b in zip(nominal.tolist(), self.nominal.tolist())):
+        nominal_x, nominal_y = self._nominal
+        if abs(heading - self.heading) > tolerance or abs(x - nominal_x) > tolerance or abs(y - nominal_y) > tolerance:
             return False
         if hip is None:
             return True
-        hip = np.asarray(hip, float)
-        return hip.shape == self.hip.shape and all(
-            abs(a - b) <= tolerance for a, b in zip(hip.ravel().tolist(), self.hip.ravel().tolist())
-        )
+        if not isinstance(hip, tuple):
+            hip = np.asarray(hip, float)
+            if hip.shape != self.hip.shape:
+                return False
+            hip = hip.ravel().tolist()
+        kept = self._hip
+        if len(hip) != len(kept):
+            return False
+        if len(hip) == 3:  # one hip, the usual case: unrolled
+            return abs(hip[0] - kept[0]) <= tolerance and abs(hip[1] - kept[1]) <= tolerance and abs(hip[2] - kept[2]) <= tolerance
+        return all(abs(a - b) <= tolerance for a, b in zip(hip, kept))
 
     def foothold(self, nominal: np.ndarray) -> np.ndarray:
         """The foothold (x, y) [m] for the nominal point ``nominal``: the
         decided one for the same nominal point, else ``nominal`` plus the shift."""
+        x, y = np.asarray(nominal, float)[:2].tolist()
+        return np.array(self.foothold_at(x, y))
+
+    def foothold_at(self, x: float, y: float) -> tuple[float, float]:
+        """:meth:`foothold` for the nominal point (x, y) [m], as two floats."""
         if self.fixed is not None:
-            return self.fixed
-        if np.array_equal(nominal, self.nominal):
-            return self.choice
-        return nominal + (self.choice - self.nominal)
+            return self._fixed
+        if (x, y) == self._nominal:
+            return self._choice
+        return x + self._shift[0], y + self._shift[1]
 
 
 class FootholdSelector:
@@ -199,6 +254,7 @@ class FootholdSelector:
         self.terrain = terrain
         self.heights = GroundHeights(terrain)
         self.flat_radius, self.level_tolerance = flat_radius, level_tolerance
+        self._ring = _RING * flat_radius  # the level test's points around a foothold [m]
         self.thigh_length, self.calf_length, self.leg_clearance = thigh_length, calf_length, leg_clearance
         self.max_shift, self.step = max_shift, step
         self.enabled = bool(terrain.boxes) and max_shift > 0
@@ -206,6 +262,7 @@ class FootholdSelector:
         self._levels: dict[tuple[str, int], float] = {}
         self._choices: dict[tuple[str, int], np.ndarray] = {}
         self._decisions: dict[tuple[str, int], FootholdDecision] = {}
+        self._earliest = math.inf  # the earliest touchdown key kept (or less): forget_before has nothing before it
         self.decisions_made = 0
         """Searches run by :meth:`select` (the others reused a decision)."""
         def offsets(largest: float) -> np.ndarray:  # ±step, ±2 step, ... up to largest, nearest first
@@ -248,12 +305,20 @@ class FootholdSelector:
         ground = np.array([self.terrain(float(foot[0]), float(foot[1]))])
         return bool(self._legs_clear(foot[None], ground, np.asarray(hip, float), heading)[0])
 
-    def _leg_points(self, feet: np.ndarray, hip: np.ndarray, heading: float) -> tuple[np.ndarray, np.ndarray]:
+    def _leg_points(
+        self, feet: np.ndarray, hip: np.ndarray, heading: float, *, rows: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(n,) within reach, and (n, samples, 3) points along the calf and the
-        thigh of each two-link leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3), knee backwards."""
+        thigh of each two-link leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3), knee backwards;
+        with ``rows`` (indices into the n legs) those legs' only, as computed among all n."""
         calf, thigh = self.calf_length, self.thigh_length
         forward = np.array([math.cos(heading), math.sin(heading)])
+        # numpy's product rounds each leg's number by the batch it is in, so
+        # it is taken over all n legs; the rest is elementwise.
         du = (hip[..., :2] - feet[:, :2]) @ forward
+        if rows is not None:
+            du, feet = du[rows], feet[rows]
+            hip = hip[rows] if hip.ndim == 2 else hip
         dw = hip[..., 2] - feet[:, 2]
         length = np.hypot(du, dw)
         reach = (length < calf + thigh) & (length > abs(calf - thigh))
@@ -272,21 +337,27 @@ class FootholdSelector:
         )
         return reach, points
 
-    def _legs_clear(self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float) -> np.ndarray:
+    def _legs_clear(
+        self, feet: np.ndarray, ground: np.ndarray, hip: np.ndarray, heading: float, *, rows: np.ndarray | None = None
+    ) -> np.ndarray:
         """(n,) booleans: each leg from ``hip`` (3,) or (n, 3) to ``feet`` (n, 3) (standing on
         ``ground`` (n,)) is within reach, and its calf and thigh (and their
         sides) stay ``leg_clearance`` above ground higher than the foot's, and
-        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot)."""
+        ``LINK_MARGIN`` above the foot's own level (the calf ends at the foot);
+        with ``rows`` (indices into the n legs) those legs' booleans only,
+        the same as among all n (:meth:`_leg_points`)."""
         if self.calf_length <= 0 or self.thigh_length <= 0:
-            return np.ones(len(feet), bool)
-        reach, points = self._leg_points(feet, hip, heading)  # (n, samples, 3)
+            return np.ones(len(feet) if rows is None else len(rows), bool)
+        reach, points = self._leg_points(feet, hip, heading, rows=rows)  # (n, samples, 3)
+        if rows is not None:
+            ground = ground[rows]
         forward = np.array([math.cos(heading), math.sin(heading)])
         side = LEG_HALF_WIDTH * np.array([-forward[1], forward[0]])
         offsets = np.array([[0.0, 0.0], side, -side])
         heights = self.heights(points[..., 0, None] + offsets[:, 0], points[..., 1, None] + offsets[:, 1])
         higher = heights > ground[:, None, None] + self.level_tolerance
         margin = np.where(higher, self.leg_clearance, LINK_MARGIN)
-        clear = np.all(heights + margin <= points[..., 2, None], axis=(1, 2))
+        clear = np.logical_and.reduce(heights + margin <= points[..., 2, None], axis=(1, 2))
         return reach & clear
 
     def _valid_on_one_level(
@@ -338,19 +409,43 @@ class FootholdSelector:
         (k, 3): the leg clear from each of k hip positions."""
         xy = np.atleast_2d(np.asarray(xy, float))
         ground = self.heights(xy[:, 0], xy[:, 1])
-        ring = _RING * self.flat_radius
-        around = self.heights(xy[:, 0, None] + ring[:, 0], xy[:, 1, None] + ring[:, 1])
-        ok = np.all(np.abs(around - ground[:, None]) <= self.level_tolerance, axis=1)
+        ok = self._level_around(xy, ground)
         if hip is None:
             return ok
+        return ok & self._legs_clear_at(xy, ground, foot_height=foot_height, hip=hip, heading=heading)
+
+    def _level_around(self, xy: np.ndarray, ground: np.ndarray) -> np.ndarray:
+        """(n,) booleans: the ground within ``flat_radius`` of each of ``xy``
+        (n, 2) is within ``level_tolerance`` of ``ground`` (n,) there."""
+        ring = self._ring
+        around = self.heights(xy[:, 0, None] + ring[:, 0], xy[:, 1, None] + ring[:, 1])
+        return np.logical_and.reduce(np.abs(around - ground[:, None]) <= self.level_tolerance, axis=1)
+
+    def _legs_clear_at(
+        self,
+        xy: np.ndarray,
+        ground: np.ndarray,
+        *,
+        foot_height: float,
+        hip: np.ndarray,
+        heading: float,
+        rows: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(n,) booleans: :meth:`_legs_clear` for feet at ``xy`` (n, 2),
+        ``foot_height`` above ``ground`` (n,), from ``hip`` (3,), or from each
+        of (k, 3); with ``rows`` (indices into the n feet) those feet's only,
+        the same as among all n."""
         feet = np.column_stack([xy, ground + foot_height])
         hips = np.asarray(hip, float)
         if hips.ndim == 1:
-            return ok & self._legs_clear(feet, ground, hips, heading)
+            return self._legs_clear(feet, ground, hips, heading, rows=rows)
         # Every hip position given, each with every foothold: one (n k) batch.
         count = len(hips)
-        clear = self._legs_clear(np.repeat(feet, count, axis=0), np.repeat(ground, count), np.tile(hips, (len(xy), 1)), heading)
-        return ok & np.all(clear.reshape(len(xy), count), axis=1)
+        legs = None if rows is None else (np.asarray(rows)[:, None] * count + np.arange(count)).ravel()
+        clear = self._legs_clear(
+            np.repeat(feet, count, axis=0), np.repeat(ground, count), np.tile(hips, (len(xy), 1)), heading, rows=legs
+        )
+        return np.all(clear.reshape(-1, count), axis=1)
 
     def select(
         self,
@@ -391,31 +486,59 @@ class FootholdSelector:
         nominal = np.asarray(nominal, float)[:2]
         if not self.enabled:
             return nominal
+        x, y = nominal.tolist()
+        return np.array(self.select_at(name, touchdown, x, y, heading, foot_height=foot_height, hip=hip, latch=latch))
+
+    def select_at(
+        self,
+        name: str,
+        touchdown: float,
+        x: float,
+        y: float,
+        heading: float,
+        *,
+        foot_height: float,
+        hip: np.ndarray | tuple[float, ...] | None = None,
+        latch: bool = False,
+    ) -> tuple[float, float]:
+        """:meth:`select` for the nominal point (x, y) [m] as two floats, the
+        foothold as two floats (the nominal point when not :attr:`enabled`);
+        ``hip`` may also be flat floats, (x, y, z) of one hip (a (3,) array
+        for the search) or of several ((k, 3))."""
+        if not self.enabled:
+            return x, y
         key = (name, int(round(touchdown * 1e6)))
         level = self._levels.get(key)
         decision = self._decisions.get(key)
-        if decision is None or not decision.holds_for(
-            nominal, hip, heading, foot_height=foot_height, level=level, tolerance=self.reuse_tolerance
+        if decision is None or not decision.holds_at(
+            x, y, hip, heading, foot_height=foot_height, level=level, tolerance=self.reuse_tolerance
         ):
-            decision = self._decide(key, nominal, heading, foot_height=foot_height, hip=hip, level=level)
+            if isinstance(hip, tuple):
+                hip = np.array(hip) if len(hip) == 3 else np.array(hip).reshape(-1, 3)
+            decision = self._decide(key, np.array([x, y]), heading, foot_height=foot_height, hip=hip, level=level)
             self._decisions[key] = decision
+            self._earliest = min(self._earliest, key[1])
             self.decisions_made += 1
-        choice = decision.foothold(nominal)
+        choice = decision.foothold_at(x, y)
         if latch:
             if len(self._levels) > 256:
                 self._levels.clear()
                 self._choices.clear()
             if key not in self._levels:
-                self._levels[key] = self.heights.at(float(choice[0]), float(choice[1]))
-            self._choices[key] = choice
+                self._levels[key] = self.heights.at(*choice)
+            self._choices[key] = np.array(choice)
+            self._earliest = min(self._earliest, key[1])
         return choice
 
     def forget_before(self, time: float) -> None:
         """Drop what is kept for placements touching down before ``time`` [s]."""
         limit = round(time * 1e6)
+        if limit <= self._earliest:
+            return
         for kept in (self._decisions, self._levels, self._choices):
             for key in [key for key in kept if key[1] < limit]:
                 del kept[key]
+        self._earliest = min((key[1] for kept in (self._decisions, self._levels, self._choices) for key in kept), default=math.inf)
 
     def _decide(
         self,
@@ -436,19 +559,30 @@ class FootholdSelector:
             "level": level,
         }
 
-        def first_valid(candidates: np.ndarray, leg_hip: np.ndarray | None) -> np.ndarray | None:
+        def first_valid(group: int, leg_hip: np.ndarray | None) -> np.ndarray | None:
+            candidates, first = groups[group], starts[group]
             for begin in range(0, len(candidates), _CHUNK):  # nearest first, a few at a time
                 chunk = candidates[begin : begin + _CHUNK]
-                ok = self.valid_many(chunk, foot_height=foot_height, hip=leg_hip, heading=heading)
-                if level is not None:
-                    ok &= np.abs(self.heights(chunk[:, 0], chunk[:, 1]) - level) <= self.level_tolerance
-                index = np.flatnonzero(ok)
+                index = np.flatnonzero(level_ok[first + begin : first + begin + len(chunk)])
+                if not index.size:
+                    continue
+                if leg_hip is not None:
+                    # The leg test of the chunk (as valid_many makes it), for its candidates left.
+                    clear = self._legs_clear_at(
+                        chunk,
+                        ground[first + begin : first + begin + len(chunk)],
+                        foot_height=foot_height,
+                        hip=leg_hip,
+                        heading=heading,
+                        rows=index,
+                    )
+                    index = index[clear]
                 if index.size:
                     return chunk[index[0]]
             return None
 
         def search(leg_hip: np.ndarray | None) -> np.ndarray | None:
-            for group in candidates:
+            for group in range(len(groups)):
                 choice = first_valid(group, leg_hip)
                 if choice is not None:
                     return choice
@@ -458,7 +592,15 @@ class FootholdSelector:
             return FootholdDecision(**inputs, choice=nominal, fixed=None)  # what the search finds first
         along = np.array([math.cos(heading), math.sin(heading)])
         across = np.array([-along[1], along[0]])
-        candidates = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
+        groups = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
+        starts = np.cumsum([0, *(len(group) for group in groups)]).tolist()
+        # The ground tests of every candidate of every group at once
+        # (elementwise: the same results as group by group, chunk by chunk).
+        candidates = np.concatenate(groups)
+        ground = self.heights(candidates[:, 0], candidates[:, 1])
+        level_ok = self._level_around(candidates, ground)
+        if level is not None:
+            level_ok &= np.abs(ground - level) <= self.level_tolerance
         choice = search(hip)
         if choice is None and hip is not None and np.ndim(hip) == 2 and len(hip) > 1:
             choice = search(np.asarray(hip[0], float))  # none clear from every hip: from the expected one
@@ -483,6 +625,16 @@ class FootholdSelector:
         knee backwards passes), widened by the leg's half width."""
         back = -np.array([math.cos(heading), math.sin(heading)])
         side = LEG_HALF_WIDTH * np.array([back[1], -back[0]])
+        # Ground of one level under the whole grid (a rectangle holding it):
+        # every sample has the height at the start.
+        (start_x, start_y), (end_x, end_y) = np.asarray(start, float)[:2].tolist(), np.asarray(end, float)[:2].tolist()
+        shift_x, shift_y = (max(behind, 0.0) * back).tolist()
+        side_x, side_y = np.abs(side).tolist()
+        lower = np.array([min(start_x, end_x) + min(shift_x, 0.0) - side_x, min(start_y, end_y) + min(shift_y, 0.0) - side_y])
+        upper = np.array([max(start_x, end_x) + max(shift_x, 0.0) + side_x, max(start_y, end_y) + max(shift_y, 0.0) + side_y])
+        if self.heights.uniform(lower, upper):
+            level = self.heights.at(start_x, start_y)
+            return level, level
         s = np.linspace(0.0, 1.0, samples)
         xs = start[0] + s * (end[0] - start[0])
         ys = start[1] + s * (end[1] - start[1])

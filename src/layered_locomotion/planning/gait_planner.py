@@ -33,6 +33,17 @@ def base_heading(state: RobotState) -> float:
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def mean(values: list[float]) -> float:
+    """``float(np.mean(values))`` of a few numbers: numpy sums fewer than
+    eight in order (the same rounding), which Python floats do quicker."""
+    if len(values) >= 8:
+        return float(np.mean(values))
+    total = float(values[0])
+    for value in values[1:]:
+        total += float(value)
+    return total / len(values)
+
+
 def planner_terrain(terrain) -> TerrainHeight:
     """Ground heights a planner can know (:func:`~layered_locomotion.terrain.planner_heights`)."""
     return planner_heights(terrain)
@@ -44,6 +55,9 @@ MAX_SAG = 0.1
 SWING_MARGIN = 0.01
 """Least height [m] of a swinging foot's contact point above the ground under it
 (on top of the foot's own height above its contact point)."""
+
+KEPT_YAWS = 64
+"""Values the planner's per-heading cache holds before it is emptied."""
 
 SWING_SAMPLES = 12
 """Points of a swing's path tested for clearance."""
@@ -81,8 +95,8 @@ class SwingShape:
         return (
             lift_time == self.lift_time
             and landing.start_time == self.landing_time
-            and np.array_equal(lift_position, self.lift_position)
-            and float(np.max(np.abs(landing.position - self.landing_position))) <= tolerance
+            and lift_position.tolist() == self.lift_position.tolist()
+            and max(abs(a - b) for a, b in zip(landing.position.tolist(), self.landing_position.tolist())) <= tolerance
         )
 
     def build(self, lift_position: np.ndarray, landing: ContactPhase) -> SwingTrajectory:
@@ -169,8 +183,41 @@ class GaitPlanner(TrajectoryPlanner):
         )
         self._lift_off = {n: (0.0, np.array(initial_state.contact_positions[n], float)) for n in self.corners}
         self._swing_shapes: dict[str, SwingShape] = {}
-        self._path = np.array(com[:2], float)  # a point of the commanded path (lateral tracking)
+        self._hip_x = {n: float(self._hips[n][0]) for n in self.corners}
+        # Values that depend on a heading (and the hips, the command): kept
+        # per exact heading, so a constant heading computes them once.
+        self._per_heading: dict[tuple, object] = {}
+        self._path = tuple(float(v) for v in com[:2])  # a point of the commanded path (lateral tracking)
         self._path_time: float | None = None
+
+    def _remember(self, key: tuple, value) -> None:
+        """Keep ``value`` under ``key`` in the per-heading cache (emptied when full)."""
+        if len(self._per_heading) >= KEPT_YAWS:
+            self._per_heading.clear()
+        self._per_heading[key] = value
+
+    def _turned_hip(self, name: str, yaw: float) -> tuple[float, float]:
+        """``name``'s nominal hip offset turned by ``yaw`` [rad] (x, y) [m],
+        kept per (name, yaw) while the hips (set at :meth:`reset`) stand:
+        the numbers computing it again gives (under a constant heading the
+        same few yaws come back at every call)."""
+        key = (name, yaw, math.copysign(1.0, yaw))
+        turned = self._per_heading.get(key)
+        if turned is None:
+            turned = tuple((yaw_rotation(yaw)[:2, :2] @ self._hips[name]).tolist())
+            self._remember(key, turned)
+        return turned
+
+    def _rotation(self, yaw: float) -> np.ndarray:
+        """``yaw_rotation(yaw)``, kept per yaw like :meth:`_turned_hip`
+        (read only: a contact phase copies it)."""
+        key = ("rotation", yaw, math.copysign(1.0, yaw))
+        rotation = self._per_heading.get(key)
+        if rotation is None:
+            rotation = yaw_rotation(yaw)
+            rotation.setflags(write=False)
+            self._remember(key, rotation)
+        return rotation
 
     def heading(self, time: float) -> float:
         """Commanded heading at ``time`` [rad]."""
@@ -205,8 +252,10 @@ class GaitPlanner(TrajectoryPlanner):
         pitch = self._pitch
 
         provisional = reference(HeightProfile.constant(current_height))
-        velocity_error = state.com_velocity[:2] - provisional.horizontal_velocity(time)
-        capture = config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2]) * velocity_error
+        reference_x, reference_y = provisional.horizontal_velocity_xy(time)
+        measured_x, measured_y = state.com_velocity[:2].tolist()
+        gain = config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2])
+        capture_x, capture_y = gain * (measured_x - reference_x), gain * (measured_y - reference_y)
 
         # How far the body is below its reference now (a load the controllers
         # do not know about): the hips will be that much lower at touchdown.
@@ -220,52 +269,71 @@ class GaitPlanner(TrajectoryPlanner):
         phases: dict[str, tuple[ContactPhase, ...]] = {}
         swings = {}
         planned_heights, grounds = [], {}
-        self.footholds.forget_before(time)
-        ground_at = self.footholds.heights.at
+        footholds = self.footholds
+        footholds.forget_before(time)
+        ground_at = footholds.heights.at
+        # Every foot's stances in the horizon, and the reference CoM at
+        # mid-stance and at touchdown of every future placement in one call
+        # (elementwise: the same numbers as one call per foot).
+        windows, future_times = [], []
         for name in self.corners:
-            if gait.in_stance(name, time):
-                self._lift_off[name] = (time, np.array(state.contact_positions[name], float))
-            placements = []
-            swinging = not gait.in_stance(name, time)
             intervals = gait.stance_intervals(name, time, time + config.horizon_s)
             future = [(touchdown, lift_off) for touchdown, lift_off in intervals if touchdown > time]
-            # The reference CoM at mid-stance and at touchdown of every future placement, at once.
-            middles = [0.5 * (touchdown + lift_off) for touchdown, lift_off in future]
-            horizontal = provisional.horizontal([*middles, *(touchdown for touchdown, _ in future)]) if future else None
+            windows.append((name, gait.in_stance(name, time), intervals, len(future)))
+            future_times.extend([0.5 * (touchdown + lift_off) for touchdown, lift_off in future])
+            future_times.extend([touchdown for touchdown, _ in future])
+        horizontal = provisional.horizontal(future_times).tolist() if future_times else []
+        used = 0
+        standing_rotation = self._rotation(self.heading(time))
+        hip_levels: dict[float, tuple[float, float]] = {}  # touchdown -> height and pitch then (:meth:`_hip_at`)
+        for name, stance, intervals, count in windows:
+            clearance = self._clearance[name]
+            if stance:
+                self._lift_off[name] = (time, np.array(state.contact_positions[name], float))
+            placements = []
+            index = used
+            used += 2 * count
             for touchdown, lift_off in intervals:
                 if touchdown <= time:
-                    position = np.array(state.contact_positions[name], float)
-                    rotation = yaw_rotation(self.heading(time))
+                    position = state.contact_positions[name]
+                    rotation = standing_rotation
+                    if not placements:
+                        planned_heights.append(float(position[2]))
+                        grounds[name] = ground_at(float(position[0]), float(position[1]))
                 else:
-                    index = len(placements) - (len(intervals) - len(future))
-                    middle = middles[index]
-                    com_xy, hip_xy = horizontal[index], horizontal[len(future) + index]
-                    yaw = provisional.heading_at(middle)
-                    xy = com_xy + yaw_rotation(yaw)[:2, :2] @ self._hips[name] + capture
-                    if self.footholds.enabled:
+                    (com_x, com_y), (hip_x, hip_y) = horizontal[index], horizontal[index + count]
+                    index += 1
+                    yaw = provisional.heading_at(0.5 * (touchdown + lift_off))
+                    turned_x, turned_y = self._turned_hip(name, yaw)
+                    x, y = com_x + turned_x + capture_x, com_y + turned_y + capture_y
+                    if footholds.enabled:
                         leg_yaw = yaw + heading_error
-                        xy = self.footholds.select(
+                        hip = self._hip_at(provisional, hip_x, hip_y, name, touchdown, sag, levels=hip_levels)
+                        hips = self._test_hips(hip, leg_yaw)
+                        x, y = footholds.select_at(
                             name,
                             touchdown,
-                            xy,
+                            x,
+                            y,
                             leg_yaw,
-                            foot_height=self._clearance[name],
-                            hip=self._test_hips(self._hip_at(provisional, hip_xy, name, touchdown, sag), leg_yaw),
-                            latch=swinging and not placements,  # the next foothold of a swinging foot
+                            foot_height=clearance,
+                            hip=hips,
+                            latch=not stance and not placements,  # the next foothold of a swinging foot
                         )
-                    position = np.array([xy[0], xy[1], ground_at(float(xy[0]), float(xy[1])) + self._clearance[name]])
-                    rotation = yaw_rotation(yaw)
-                if not placements:  # the foot's current or next placement
-                    planned_heights.append(position[2])
-                    grounds[name] = ground_at(float(position[0]), float(position[1]))
+                    ground = ground_at(x, y)
+                    position = (x, y, ground + clearance)
+                    rotation = self._rotation(yaw)
+                    if not placements:  # the foot's next placement
+                        planned_heights.append(position[2])
+                        grounds[name] = ground
                 placements.append(ContactPhase(touchdown, lift_off, position, rotation))
             phases[name] = tuple(placements)
-            if not gait.in_stance(name, time) and placements:
+            if not stance and placements:
                 _, lift_position = self._lift_off[name]
                 earlier = gait.stance_intervals(name, time - gait.period, time)
                 lift_time = max((end for _, end in earlier if end <= time), default=time)
                 swings[name] = self._swing_to(name, lift_time, lift_position, placements[0])
-        target = float(np.mean(planned_heights)) + self._nominal_height
+        target = mean(planned_heights) + self._nominal_height
         self._height = HeightProfile(
             start_time=time, height=current_height, velocity=current_rate, target=target, settle_s=config.height_blend_s
         )
@@ -289,14 +357,41 @@ class GaitPlanner(TrajectoryPlanner):
         the path keeps no error along the heading (speed is not made up)."""
         if self.config.path_gain <= 0:
             return None
-        com = np.asarray(state.centroidal.com_position[:2], float)
+        com_x, com_y = state.centroidal.com_position[:2].tolist()
+        path_x, path_y = self._path
         if self._path_time is not None:
-            self._path = self._path + yaw_rotation(heading)[:2, :2] @ np.asarray(command, float) * (time - self._path_time)
+            velocity_x, velocity_y = self._path_velocity(heading, command)
+            elapsed = time - self._path_time
+            path_x, path_y = path_x + velocity_x * elapsed, path_y + velocity_y * elapsed
         self._path_time = time
-        normal = np.array([-math.sin(heading), math.cos(heading)])
-        lateral = float(np.clip((self._path - com) @ normal, -self.config.path_leash, self.config.path_leash))
-        self._path = com + lateral * normal
-        return lateral * normal
+        normal = self._normal(heading)
+        leash = self.config.path_leash
+        # numpy's dot (not two products and a sum): the same rounding as ever.
+        lateral = min(max(float(np.array([path_x - com_x, path_y - com_y]) @ normal), -leash), leash)
+        normal_x, normal_y = normal.tolist()
+        offset_x, offset_y = lateral * normal_x, lateral * normal_y
+        self._path = (com_x + offset_x, com_y + offset_y)
+        return np.array([offset_x, offset_y])
+
+    def _path_velocity(self, heading: float, command: tuple[float, float]) -> tuple[float, float]:
+        """The commanded velocity in the world [m/s] (x, y), kept per heading
+        and command (``yaw_rotation(heading)[:2, :2] @ command``)."""
+        key = ("path", heading, math.copysign(1.0, heading), *command)
+        velocity = self._per_heading.get(key)
+        if velocity is None:
+            velocity = tuple((yaw_rotation(heading)[:2, :2] @ np.asarray(command, float)).tolist())
+            self._remember(key, velocity)
+        return velocity
+
+    def _normal(self, heading: float) -> np.ndarray:
+        """The unit vector left of ``heading`` (x, y), kept per heading."""
+        key = ("normal", heading, math.copysign(1.0, heading))
+        normal = self._per_heading.get(key)
+        if normal is None:
+            normal = np.array([-math.sin(heading), math.cos(heading)])
+            normal.setflags(write=False)
+            self._remember(key, normal)
+        return normal
 
     def _pitch_target(self, grounds: dict[str, float]) -> float:
         """``pitch_gain`` times the ground's slope from the rear to the front
@@ -304,34 +399,47 @@ class GaitPlanner(TrajectoryPlanner):
         if self.config.pitch_gain == 0.0 or self._pitch_pairs is None or len(grounds) < len(self.corners):
             return 0.0
         front, rear = self._pitch_pairs
-        drop = float(np.mean([grounds[n] for n in rear]) - np.mean([grounds[n] for n in front]))
+        drop = mean([grounds[n] for n in rear]) - mean([grounds[n] for n in front])
         return self.config.pitch_gain * math.atan2(drop, self._pitch_base)
 
     def _hip_at(
-        self, reference: VelocityCommandTrajectory, com_xy: np.ndarray, name: str, time: float, sag: float = 0.0
-    ) -> np.ndarray:
+        self,
+        reference: VelocityCommandTrajectory,
+        com_x: float,
+        com_y: float,
+        name: str,
+        time: float,
+        sag: float = 0.0,
+        *,
+        levels: dict[float, tuple[float, float]] | None = None,
+    ) -> tuple[float, float, float]:
         """Where ``name``'s hip will be at ``time`` [m]: above its nominal foot
-        position (the stance at reset) relative to the reference CoM ``com_xy``
-        then, ``footholds.hip_height`` above the current height profile at
-        ``time`` (the body rises or comes down with the steps) less ``sag``
-        (how far the measured CoM is below its reference now)."""
-        xy = com_xy + yaw_rotation(reference.heading_at(time))[:2, :2] @ self._hips[name]
-        height, _ = self._height.state(time)  # the previous call's profiles, not replaced yet
-        pitch, _ = self._pitch.state(time)
-        tilt = -math.sin(pitch) * float(self._hips[name][0])  # nose down: front hips lower
-        return np.array([xy[0], xy[1], height - sag + tilt + self.config.footholds.hip_height])
+        position (the stance at reset) relative to the reference CoM
+        (``com_x``, ``com_y``) then, ``footholds.hip_height`` above the current
+        height profile at ``time`` (the body rises or comes down with the
+        steps) less ``sag`` (how far the measured CoM is below its reference
+        now). ``levels``: the profiles' height and pitch per time, filled and
+        reused within one planner call (feet touching down together)."""
+        turned_x, turned_y = self._turned_hip(name, reference.heading_at(time))
+        kept = None if levels is None else levels.get(time)
+        if kept is None:
+            # The previous call's profiles, not replaced yet.
+            kept = self._height.state(time)[0], self._pitch.state(time)[0]
+            if levels is not None:
+                levels[time] = kept
+        height, pitch = kept
+        tilt = -math.sin(pitch) * self._hip_x[name]  # nose down: front hips lower
+        return com_x + turned_x, com_y + turned_y, height - sag + tilt + self.config.footholds.hip_height
 
-    def _test_hips(self, hip: np.ndarray, heading: float) -> np.ndarray:
-        """The hip positions the foothold's leg test is made from [m]: the
-        expected ``hip`` (3,), and with ``hip_drop`` or ``hip_back`` also one
-        lower and further back along ``heading``, (2, 3)."""
+    def _test_hips(self, hip: tuple[float, float, float], heading: float) -> tuple[float, ...]:
+        """The hip positions the foothold's leg test is made from [m], flat:
+        the expected ``hip`` (x, y, z), and with ``hip_drop`` or ``hip_back``
+        also one lower and further back along ``heading`` (6 numbers)."""
         rules = self.config.footholds
         if rules.hip_drop == 0.0 and rules.hip_back == 0.0:
             return hip
-        x, y, z = hip.tolist()
-        return np.array(
-            [[x, y, z], [x - rules.hip_back * math.cos(heading), y - rules.hip_back * math.sin(heading), z - rules.hip_drop]]
-        )
+        x, y, z = hip
+        return (x, y, z, x - rules.hip_back * math.cos(heading), y - rules.hip_back * math.sin(heading), z - rules.hip_drop)
 
     def _swing_to(
         self, name: str, lift_time: float, lift_position: np.ndarray, landing: ContactPhase
@@ -413,6 +521,8 @@ class GaitPlanner(TrajectoryPlanner):
     def _clear_swing_options(self, name: str, swing: SwingTrajectory, own: dict | None) -> dict | None:
         """The keyword arguments of :meth:`_clear_swing`'s choice for ``swing``
         (``own``: those ``swing`` was built with, returned when it is chosen)."""
+        if own is not None and self._plain_swing_clear(swing, own):
+            return own
         foot_height = self._clearance[name]
         ends = [self.footholds.heights.at(float(p[0]), float(p[1])) for p in (swing.start, swing.end)]
         best, best_count = own, -1
@@ -444,6 +554,28 @@ class GaitPlanner(TrajectoryPlanner):
             if count > best_count:
                 best, best_count = options, count
         return best
+
+    def _plain_swing_clear(self, swing: SwingTrajectory, options: dict) -> bool:
+        """``True`` when ``swing``, built with ``options``, is sure to pass
+        :meth:`_clear_swing_options`'s test as its first variant (which then
+        chooses it), without sampling it: a plain swing (rise and fall half
+        the swing each, no speed at either end: its height rises from the
+        lift-off's and falls to the touchdown's monotonically) between ends
+        less than ``STEP_HEIGHT`` apart in height, over ground of one level
+        (:meth:`GroundHeights.uniform`) on the rectangle spanned by its ends,
+        which holds its whole path (the horizontal blend goes from one end to
+        the other). ``False`` when that does not settle it."""
+        if (
+            "rise_fraction" in options
+            or options.get("lift_velocity", 0.0) != 0.0
+            or options.get("touchdown_velocity", 0.0) != 0.0
+            or abs(float(swing.end[2] - swing.start[2])) > STEP_HEIGHT
+        ):
+            return False
+        (start_x, start_y), (end_x, end_y) = swing.start[:2].tolist(), swing.end[:2].tolist()
+        lower = np.array([min(start_x, end_x), min(start_y, end_y)])
+        upper = np.array([max(start_x, end_x), max(start_y, end_y)])
+        return self.footholds.heights.uniform(lower, upper)
 
     def _swing_variants(self, swing: SwingTrajectory):
         """(shape or ``None`` for ``swing``'s own, extra apex [m]) to try in
