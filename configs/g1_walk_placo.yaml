@@ -27,8 +27,8 @@ mpc:
   # x, y tracked firmly: with the humanoid defaults (1, 1, 2000) the CoM lags the
   # pendulum's sway and falls inwards in the first single support.
   weights: {force_tangential: 1.0, com: [10000.0, 10000.0, 100000.0]}
-  horizon_knots: 10
-  knot_dt: 0.05
+  horizon_knots: 12   # 1.2 s, the paper's horizon
+  knot_dt: 0.1
   contact_box_lower: [-0.05, -0.05, -0.02]
   contact_box_upper: [0.05, 0.05, 0.02]
 wbc:

@@ -191,9 +191,9 @@ def test_footholds_match_the_walking_summary():
     from layered_locomotion.planning.walk_pattern import PlannedStep
 
     time = np.arange(0.0, 2.0, 0.01)
-    steps = [PlannedStep("left", 0.2, 0.6, np.zeros(3), np.array([0.3, 0.1, 0.0])),
-             PlannedStep("right", 0.8, 1.2, np.zeros(3), np.array([0.6, -0.1, 0.0])),
-             PlannedStep("left", 1.4, 1.95, np.zeros(3), np.array([0.9, 0.1, 0.0]))]  # lands after the run
+    steps = [PlannedStep("left", 0.2, 0.6, np.zeros(3), np.array([0.3, 0.1, 0.0]), 0.0),
+             PlannedStep("right", 0.8, 1.2, np.zeros(3), np.array([0.6, -0.1, 0.0]), 0.0),
+             PlannedStep("left", 1.4, 1.95, np.zeros(3), np.array([0.9, 0.1, 0.0]), 0.0)]  # lands after the run
     log = {
         "time": time, "com": np.zeros((time.size, 3)), "com_reference": np.zeros((time.size, 3)),
         "angular_momentum": np.zeros((time.size, 3)),

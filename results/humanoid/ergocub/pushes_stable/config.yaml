@@ -125,7 +125,11 @@ wbc:
       weight: 10.0
       kp: 100.0
       kd: 20.0
-    torso_orientation: null
+    torso_orientation:
+      frame: chest
+      weight: 10.0
+      kp: 100.0
+      kd: 20.0
     swing_foot:
       weight: 100.0
       kp: 400.0
@@ -162,7 +166,7 @@ sim:
   fall_on_contact: true
   fall_height_fraction: 0.5
   integrator: implicitfast
-  video_path: /work/hexp_out/ergocub/pushes_stable/video.mp4
+  video_path: null
   video_fps: 30.0
 scenario:
   com_force:
