@@ -39,8 +39,8 @@ wbc:
     momentum: {linear_weight: 1.0}     # follow the MPC's CoM (posture and swing tasks pull it off)
     swing_foot: {weight: 100.0}
     # The torso held upright at the walk's heading: the unmodelled box pitches it
-    # forward, and without this task the stable MPC's walk with the box and no push
-    # falls at 8.3 s (docs/experiments.md, "Humanoid walking").
+    # forward; without this task the walks' angular momentum doubles and the
+    # nominal MPC misses a step with the box (docs/experiments.md, "Humanoid walking").
     torso_orientation: {frame: chest}
 sim:
   kind: mujoco

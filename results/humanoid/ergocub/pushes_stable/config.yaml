@@ -21,6 +21,8 @@ schedule:
 planner:
   kind: walk
   forward_speed: 0.2
+  yaw_rate: 0.0
+  footsteps: null
   swing_duration: 0.5
   double_support_s: 0.2
   steps: 12
@@ -31,6 +33,7 @@ planner:
   zmp_inset: 0.02
   com_height: null
   max_step_length: 0.4
+  max_step_yaw: 0.4
   step_adjustment: true
   adjustment_threshold: 0.03
   max_adjustment: 0.15
@@ -38,8 +41,8 @@ planner:
   adjustment_deadline_s: 0.1
 mpc:
   kind: stable
-  horizon_knots: 10
-  knot_dt: 0.05
+  horizon_knots: 12
+  knot_dt: 0.1
   friction: null
   contact_box_lower:
   - -0.05
