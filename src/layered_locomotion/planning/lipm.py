@@ -149,16 +149,7 @@ class LipmComTrajectory(ComTrajectory):
 
     def sample(self, times: Sequence[float] | np.ndarray) -> CentroidalReference:
         times = np.atleast_1d(np.asarray(times, dtype=float))
-        position, velocity, acceleration = self.horizontal(times)
-        n = times.size
-        zeros = np.zeros((n, 1))
-        return CentroidalReference(
-            times,
-            np.hstack([position, np.full((n, 1), self.initial_com[2])]),
-            np.hstack([velocity, zeros]),
-            np.hstack([acceleration, zeros]),
-            np.zeros((n, 3)),
-        )
+        return level_reference(times, *self.horizontal(times), height=float(self.initial_com[2]))
 
     def heading_at(self, time: float) -> float | None:
         if self._heading is None or isinstance(self._heading, (int, float)):
@@ -169,3 +160,19 @@ class LipmComTrajectory(ComTrajectory):
         if self._heading is None or isinstance(self._heading, (int, float)):
             return super().yaw_rate_at(time)
         return self._heading.yaw_rate_at(time)
+
+
+def level_reference(times: np.ndarray, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
+                    *, height: float) -> CentroidalReference:
+    """A CoM reference at constant ``height`` [m] from its horizontal motion at
+    ``times`` [s]: ``position`` [m], ``velocity`` [m/s], ``acceleration``
+    [m/s²], each (n, 2); no angular momentum."""
+    n = times.size
+    zeros = np.zeros((n, 1))
+    return CentroidalReference(
+        times,
+        np.hstack([position, np.full((n, 1), height)]),
+        np.hstack([velocity, zeros]),
+        np.hstack([acceleration, zeros]),
+        np.zeros((n, 3)),
+    )

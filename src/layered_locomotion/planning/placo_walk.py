@@ -9,7 +9,7 @@ import placo
 
 from layered_locomotion.exceptions import SolverError
 from layered_locomotion.messages import GRAVITY, CentroidalReference, ComTrajectory
-from layered_locomotion.planning.lipm import HeadingPath
+from layered_locomotion.planning.lipm import HeadingPath, level_reference
 from layered_locomotion.planning.placo_walk_config import PlacoWalkPlannerConfig
 from layered_locomotion.planning.walk_pattern import WalkPattern
 from layered_locomotion.planning.walk_planner import WalkPlanner
@@ -94,16 +94,7 @@ class PlacoComTrajectory(ComTrajectory):
 
     def sample(self, times: Sequence[float] | np.ndarray) -> CentroidalReference:
         times = np.atleast_1d(np.asarray(times, dtype=float))
-        position, velocity, acceleration = self.horizontal(times)
-        n = times.size
-        zeros = np.zeros((n, 1))
-        return CentroidalReference(
-            times,
-            np.hstack([position, np.full((n, 1), self.height)]),
-            np.hstack([velocity, zeros]),
-            np.hstack([acceleration, zeros]),
-            np.zeros((n, 3)),
-        )
+        return level_reference(times, *self.horizontal(times), height=self.height)
 
     def heading_at(self, time: float) -> float:
         return self._heading.heading_at(time)
