@@ -48,6 +48,23 @@ def build_planner(*, yaw: float = 0.0, **options):
     return planner
 
 
+def assert_swing_continuous(swing, step) -> None:
+    """The swing's velocity and acceleration are its position's derivatives,
+    and none of the three jumps, from 50 ms before lift-off to 50 ms after
+    touchdown."""
+    times = np.linspace(step.lift_time - 0.05, step.touchdown_time + 0.05, 4001)
+    dt = times[1] - times[0]
+    samples = [swing(t) for t in times]
+    position = np.array([s.position for s in samples])
+    velocity = np.array([s.velocity for s in samples])
+    acceleration = np.array([s.acceleration for s in samples])
+    np.testing.assert_allclose(np.gradient(position, dt, axis=0)[2:-2], velocity[2:-2], atol=1e-3)
+    np.testing.assert_allclose(np.gradient(velocity, dt, axis=0)[2:-2], acceleration[2:-2], atol=0.05)
+    assert np.max(np.abs(np.diff(position, axis=0))) < 1e-3  # no jump
+    assert np.max(np.abs(np.diff(velocity, axis=0))) < 5e-3  # C1
+    assert np.max(np.abs(np.diff(acceleration, axis=0))) < 0.2  # C2: no acceleration step
+
+
 def test_footsteps_alternate_and_advance_along_the_heading():
     yaw = 0.3
     planner = build_planner(yaw=yaw, forward_speed=0.25, swing_duration=0.5, double_support_s=0.3, steps=6)
@@ -81,17 +98,7 @@ def test_swing_trajectories_are_continuous_and_flat_at_the_ends():
         middle = 0.5 * (step.lift_time + step.touchdown_time)
         swing = planner.swings_at(middle)[step.contact]
         assert (swing.start_time, swing.end_time) == (step.lift_time, step.touchdown_time)
-        times = np.linspace(step.lift_time - 0.05, step.touchdown_time + 0.05, 4001)
-        dt = times[1] - times[0]
-        samples = [swing(t) for t in times]
-        position = np.array([s.position for s in samples])
-        velocity = np.array([s.velocity for s in samples])
-        acceleration = np.array([s.acceleration for s in samples])
-        np.testing.assert_allclose(np.gradient(position, dt, axis=0)[2:-2], velocity[2:-2], atol=1e-3)
-        np.testing.assert_allclose(np.gradient(velocity, dt, axis=0)[2:-2], acceleration[2:-2], atol=0.05)
-        assert np.max(np.abs(np.diff(position, axis=0))) < 1e-3  # no jump
-        assert np.max(np.abs(np.diff(velocity, axis=0))) < 5e-3  # C1
-        assert np.max(np.abs(np.diff(acceleration, axis=0))) < 0.2  # C2: no acceleration step
+        assert_swing_continuous(swing, step)
         np.testing.assert_allclose(swing(step.lift_time).position, step.start, atol=1e-12)
         np.testing.assert_allclose(swing(step.touchdown_time).position, step.end, atol=1e-12)
         np.testing.assert_allclose(swing(step.touchdown_time).velocity, 0.0, atol=1e-12)
@@ -291,17 +298,7 @@ def test_swings_stay_continuous_across_a_turn():
                                    atol=1e-12)
         np.testing.assert_allclose(swing(step.touchdown_time).position,
                                    plan.active_phase(step.contact, step.touchdown_time + 1e-3).position, atol=1e-12)
-        times = np.linspace(step.lift_time - 0.05, step.touchdown_time + 0.05, 4001)
-        dt = times[1] - times[0]
-        samples = [swing(t) for t in times]
-        position = np.array([s.position for s in samples])
-        velocity = np.array([s.velocity for s in samples])
-        acceleration = np.array([s.acceleration for s in samples])
-        np.testing.assert_allclose(np.gradient(position, dt, axis=0)[2:-2], velocity[2:-2], atol=1e-3)
-        np.testing.assert_allclose(np.gradient(velocity, dt, axis=0)[2:-2], acceleration[2:-2], atol=0.05)
-        assert np.max(np.abs(np.diff(position, axis=0))) < 1e-3
-        assert np.max(np.abs(np.diff(velocity, axis=0))) < 5e-3
-        assert np.max(np.abs(np.diff(acceleration, axis=0))) < 0.2
+        assert_swing_continuous(swing, step)
         assert np.linalg.norm(step.end[:2] - step.start[:2]) > 0.05  # it does move (and turn)
     assert planner.pattern.steps[-1].yaw == pytest.approx(-0.3 * 0.7 * 3)
 
