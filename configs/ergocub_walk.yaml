@@ -3,14 +3,14 @@
 # carrying a 6 kg box in front of its chest (unknown to the controllers), pushed
 # sideways with 100 N for 0.1 s at t = 4.3 s: walk planner -> stable MPC (4
 # corner forces per sole) -> whole-body QP -> MuJoCo. The settings are G1's
-# (configs/g1_walk.yaml) but the MPC's rate.
+# (configs/g1_walk.yaml) but the torso task.
 #
 #   layered-locomotion run configs/ergocub_walk.yaml --out runs/ergocub_walk
 name: ergocub_walk
 robot: {kind: model, name: ergocub}
 schedule:
   base_rate_hz: 1000
-  rates: {planner: 50, mpc: 50, wbc: 200, sim: 1000}   # at 20 Hz: max ‖h_ang‖/m 0.23, CoM error 3.5 cm
+  rates: {planner: 50, mpc: 20, wbc: 200, sim: 1000}   # MPC at the paper's 20 Hz
   duration_s: 12
 planner:
   kind: walk
@@ -24,7 +24,13 @@ planner:
   step_adjustment: true   # after a push, move the next footsteps where the pendulum goes
 mpc:
   kind: stable
-  solver: sqp_rti
+  soft_constraints: false   # eq. 17 as the paper writes it (no slacks)
+  # The converging real-time path (docs/solvers.md): the condensed problem, the
+  # dense SQP from the previous solution until converged (at most 20
+  # iterations), dense active-set QPs with the constraints' curvature.
+  formulation: condensed
+  solver: sqp
+  sqp: {qp_solver: active_set, hessian: exact, max_iterations: 20, tolerance: 1.0e-3}
   # x, y tracked firmly: with the humanoid defaults (1, 1, 2000) the CoM lags the
   # pendulum's sway and falls inwards in the first single support.
   weights: {force_tangential: 1.0, com: [10000.0, 10000.0, 100000.0]}

@@ -23,7 +23,13 @@ planner:
   knot_dt: 0.05        # placo's pendulum knots: swings, double supports and shifts are whole numbers of them
 mpc:
   kind: stable
-  solver: sqp_rti
+  soft_constraints: false   # eq. 17 as the paper writes it (no slacks)
+  # The converging real-time path (docs/solvers.md): the condensed problem, the
+  # dense SQP from the previous solution until converged (at most 20
+  # iterations), dense active-set QPs with the constraints' curvature.
+  formulation: condensed
+  solver: sqp
+  sqp: {qp_solver: active_set, hessian: exact, max_iterations: 20, tolerance: 1.0e-3}
   # x, y tracked firmly: with the humanoid defaults (1, 1, 2000) the CoM lags the
   # pendulum's sway and falls inwards in the first single support.
   weights: {force_tangential: 1.0, com: [10000.0, 10000.0, 100000.0]}

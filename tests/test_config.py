@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from layered_locomotion.config import dump_config, load_config
-from layered_locomotion.config.stack import config_from_dict
+from layered_locomotion.config.stack import config_from_dict, with_kind
 from layered_locomotion.exceptions import ConfigError, PluginError
 from layered_locomotion.registry import config_class, installed_kinds
 
@@ -151,3 +151,14 @@ def test_swapping_a_layers_kind_drops_the_files_options_of_the_old_kind():
         load_config(REPO / "configs/aliengo_trot.yaml", overrides=["mpc.kind=nominal", "mpc.adaptation_gain=3"])
     # Without a swap, nothing is dropped.
     assert load_config(REPO / "configs/aliengo_trot.yaml").mpc.adaptation_gain == 10.0
+
+
+def test_with_kind_keeps_only_the_new_kinds_options():
+    stable = {"kind": "stable", "soft_constraints": False, "adaptation_gain": 10.0, "formulation": "condensed",
+              "sqp": {"qp_solver": "active_set"}}
+    nominal = with_kind(stable, layer="mpc", kind="nominal")
+    assert nominal == {"kind": "nominal", "formulation": "condensed", "sqp": {"qp_solver": "active_set"}}
+    assert stable["kind"] == "stable" and "soft_constraints" in stable  # the input is not changed
+    config_class("mpc", "nominal").model_validate(nominal)
+    with pytest.raises(PluginError, match="no_such_mpc"):
+        with_kind(stable, layer="mpc", kind="no_such_mpc")

@@ -311,6 +311,18 @@ def load_config(path: str | Path, *, overrides: Sequence[str] = ()) -> StackConf
     return config_from_dict(data, source=str(path), overrides=parsed)
 
 
+def with_kind(layer_options: Mapping[str, Any], *, layer: str, kind: str) -> dict[str, Any]:
+    """A layer's options with its ``kind`` set to ``kind``, keeping only the
+    options that kind has (e.g. the stable MPC's ``soft_constraints`` go when
+    an experiment runs the nominal MPC on the same stack).
+
+    Raises:
+        PluginError: ``kind`` is not an installed plugin of ``layer``.
+    """
+    fields = set(config_class(layer, kind).model_fields)
+    return {**{key: value for key, value in layer_options.items() if key in fields}, "kind": kind}
+
+
 class KindSwapWarning(UserWarning):
     """Options of a layer were dropped because ``--set`` changed its kind."""
 

@@ -32,7 +32,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from layered_locomotion.config.stack import StackConfig, apply_overrides, config_from_dict, read_yaml
+from layered_locomotion.config.stack import StackConfig, apply_overrides, config_from_dict, read_yaml, with_kind
 from layered_locomotion.exceptions import ConfigError, ModelError
 from layered_locomotion.experiments.campaign import json_safe
 from layered_locomotion.experiments.common import CaseProgress, format_table, run_parallel
@@ -172,8 +172,8 @@ def make_cases(
     for variant in variants:
         # The overrides change the walk the scenarios start from (a --set speed sets both speeds).
         walk = _copy(base)
-        if variant == "nominal":
-            walk["mpc"]["kind"] = "nominal"
+        if variant == "nominal":  # the same stack; the stable MPC's own options go
+            walk["mpc"] = with_kind(walk["mpc"], layer="mpc", kind="nominal")
         walk = apply_overrides(walk, list(overrides.get(variant, ())))
         walk["planner"]["forward_speed"] = config_from_dict(_copy(walk)).planner.forward_speed  # (fails here, named)
         if not walk.get("scenario", {}).get("pushes") or not walk["scenario"].get("payload"):
