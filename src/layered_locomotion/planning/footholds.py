@@ -260,7 +260,7 @@ class FootholdSelector:
         self.enabled = bool(terrain.boxes) and max_shift > 0
         self.reuse_tolerance = reuse_tolerance
         self._levels: dict[tuple[str, int], float] = {}
-        self._choices: dict[tuple[str, int], np.ndarray] = {}
+        self._choices: dict[tuple[str, int], tuple[float, float]] = {}
         self._decisions: dict[tuple[str, int], FootholdDecision] = {}
         self._earliest = math.inf  # the earliest touchdown key kept (or less): forget_before has nothing before it
         self.decisions_made = 0
@@ -526,7 +526,7 @@ class FootholdSelector:
                 self._choices.clear()
             if key not in self._levels:
                 self._levels[key] = self.heights.at(*choice)
-            self._choices[key] = np.array(choice)
+            self._choices[key] = choice
             self._earliest = min(self._earliest, key[1])
         return choice
 
@@ -609,7 +609,7 @@ class FootholdSelector:
             if previous is not None:
                 # Nothing valid on the latched level: keep the last choice for
                 # this swing rather than switching level mid-swing.
-                return FootholdDecision(**inputs, choice=None, fixed=previous)
+                return FootholdDecision(**inputs, choice=None, fixed=np.array(previous))
             # No foothold the leg reaches cleanly: at least level ground.
             choice = search(None)
         if choice is None:

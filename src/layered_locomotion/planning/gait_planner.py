@@ -282,10 +282,10 @@ class GaitPlanner(TrajectoryPlanner):
             windows.append((name, gait.in_stance(name, time), intervals, len(future)))
             future_times.extend([0.5 * (touchdown + lift_off) for touchdown, lift_off in future])
             future_times.extend([touchdown for touchdown, _ in future])
-        horizontal = provisional.horizontal(future_times).tolist() if future_times else []
+        horizontal = provisional.horizontal_xy(future_times)
         used = 0
         standing_rotation = self._rotation(self.heading(time))
-        hip_levels: dict[float, tuple[float, float]] = {}  # touchdown -> height and pitch then (:meth:`_hip_at`)
+        hip_levels: dict[float, tuple[float, float]] = {}  # touchdown -> height and -sin(pitch) then (:meth:`_hip_at`)
         for name, stance, intervals, count in windows:
             clearance = self._clearance[name]
             if stance:
@@ -303,7 +303,7 @@ class GaitPlanner(TrajectoryPlanner):
                 else:
                     (com_x, com_y), (hip_x, hip_y) = horizontal[index], horizontal[index + count]
                     index += 1
-                    yaw = provisional.heading_at(0.5 * (touchdown + lift_off))
+                    yaw = heading + yaw_rate * max(0.5 * (touchdown + lift_off) - time, 0.0)  # provisional.heading_at
                     turned_x, turned_y = self._turned_hip(name, yaw)
                     x, y = com_x + turned_x + capture_x, com_y + turned_y + capture_y
                     if footholds.enabled:
@@ -419,16 +419,18 @@ class GaitPlanner(TrajectoryPlanner):
         height profile at ``time`` (the body rises or comes down with the
         steps) less ``sag`` (how far the measured CoM is below its reference
         now). ``levels``: the profiles' height and pitch per time, filled and
-        reused within one planner call (feet touching down together)."""
+        reused within one planner call (feet touching down together), as
+        (height, −sin pitch)."""
         turned_x, turned_y = self._turned_hip(name, reference.heading_at(time))
         kept = None if levels is None else levels.get(time)
         if kept is None:
-            # The previous call's profiles, not replaced yet.
-            kept = self._height.state(time)[0], self._pitch.state(time)[0]
+            # The previous call's profiles, not replaced yet: the height and
+            # the pitch's negated sine.
+            kept = self._height.state(time)[0], -math.sin(self._pitch.state(time)[0])
             if levels is not None:
                 levels[time] = kept
-        height, pitch = kept
-        tilt = -math.sin(pitch) * self._hip_x[name]  # nose down: front hips lower
+        height, tilt_per_x = kept
+        tilt = tilt_per_x * self._hip_x[name]  # nose down: front hips lower
         return com_x + turned_x, com_y + turned_y, height - sag + tilt + self.config.footholds.hip_height
 
     def _test_hips(self, hip: tuple[float, float, float], heading: float) -> tuple[float, ...]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 
 from layered_locomotion.messages import FootTrajectory, SwingSample
@@ -19,14 +21,37 @@ def quintic_blend(s: float) -> tuple[float, float, float]:
     return value, first, second
 
 
+HERMITES_KEPT = 256
+"""Coefficient sets :func:`_hermite` keeps before it empties its store."""
+
+_hermites: dict[bytes, np.ndarray] = {}
+
+
 def _hermite(duration: float, p0: float, v0: float, p1: float, v1: float) -> np.ndarray:
     """Coefficients ``c`` of ``p(τ) = Σ c_i τ^i`` on [0, duration] with the given
-    end positions and velocities and zero end accelerations."""
+    end positions and velocities and zero end accelerations (read only).
+
+    Kept per exact inputs (their bits, so ``-0.0`` is not ``0.0``): a planner
+    rebuilds the swing of a foot at every call with the same vertical ends,
+    times and top, and the solve gives the same numbers again."""
+    key = struct.pack("5d", duration, p0, v0, p1, v1)
+    coefficients = _hermites.get(key)
+    if coefficients is None:
+        if len(_hermites) >= HERMITES_KEPT:
+            _hermites.clear()
+        coefficients = _hermites[key] = _solve_hermite(duration, p0, v0, p1, v1)
+    return coefficients
+
+
+def _solve_hermite(duration: float, p0: float, v0: float, p1: float, v1: float) -> np.ndarray:
+    """:func:`_hermite`'s coefficients, solved."""
     T = duration
     matrix = np.array([[T**3, T**4, T**5], [3 * T**2, 4 * T**3, 5 * T**4], [6 * T, 12 * T**2, 20 * T**3]])
     rhs = np.array([p1 - p0 - v0 * T, v1 - v0, 0.0])
     c3, c4, c5 = np.linalg.solve(matrix, rhs)
-    return np.array([p0, v0, 0.0, c3, c4, c5])
+    coefficients = np.array([p0, v0, 0.0, c3, c4, c5])
+    coefficients.setflags(write=False)
+    return coefficients
 
 
 def _evaluate(c: np.ndarray, tau: float) -> tuple[float, float, float]:
@@ -34,6 +59,11 @@ def _evaluate(c: np.ndarray, tau: float) -> tuple[float, float, float]:
     velocity = c[1] + tau * (2 * c[2] + tau * (3 * c[3] + tau * (4 * c[4] + tau * 5 * c[5])))
     acceleration = 2 * c[2] + tau * (6 * c[3] + tau * (12 * c[4] + tau * 20 * c[5]))
     return position, velocity, acceleration
+
+
+def _evaluate_position(c: list[float], tau: float) -> float:
+    """:func:`_evaluate`'s position on Python floats."""
+    return c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))))
 
 
 class SwingTrajectory(FootTrajectory):
@@ -123,6 +153,23 @@ class SwingTrajectory(FootTrajectory):
         return SwingSample(position, velocity, acceleration)
 
 
+    def position_at(self, time: float) -> tuple[float, float, float]:
+        """:meth:`sample`'s position [m] at ``time`` [s] (x, y, z), on Python
+        floats: the same operations, without the velocity and acceleration
+        (quicker for the many points of a path)."""
+        duration = self.end_time - self.start_time
+        value = quintic_blend((time - self.start_time - self._move_start) / self._move_time)[0]
+        (start_x, start_y, start_z), (end_x, end_y, end_z) = self.start.tolist(), self.end.tolist()
+        tau = min(max(time - self.start_time, 0.0), duration)
+        if tau < self._rise_time:
+            z = _evaluate_position(self._rise.tolist(), tau)
+        elif tau < duration - self._fall_time:
+            z = float(self.top)
+        else:
+            z = _evaluate_position(self._fall.tolist(), tau - (duration - self._fall_time))
+        return start_x + value * (end_x - start_x), start_y + value * (end_y - start_y), z
+
+
 class ShiftedSwing(FootTrajectory):
     """A swing whose touchdown moved by ``offset`` [m] after it started (a
     step adjustment): ``base`` plus ``offset`` blended in over the whole swing
@@ -158,6 +205,8 @@ def swing_path(swing: SwingTrajectory, *, samples: int = 24) -> tuple[np.ndarray
     """Times (n,) [s] and foot positions (n, 3) [m] along a swing, lift-off
     and touchdown excluded (the foot is on the ground there)."""
     times = np.linspace(swing.start_time, swing.end_time, samples + 2)[1:-1]
+    if isinstance(swing, SwingTrajectory):
+        return times, np.array([swing.position_at(t) for t in times.tolist()])
     return times, np.array([swing.sample(float(t)).position for t in times])
 
 

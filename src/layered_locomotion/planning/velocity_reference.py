@@ -139,6 +139,37 @@ class VelocityCommandTrajectory(ComTrajectory):
             xy += (1.0 - np.exp(-self.path_rate * tau))[:, None] * self.path_offset
         return xy
 
+    def horizontal_xy(self, times: Sequence[float]) -> list[tuple[float, float]]:
+        """:meth:`horizontal` as pairs of floats (x, y) [m]: the same
+        operations, the sines, cosines and exponentials still numpy's on the
+        whole array of times (the values :meth:`horizontal` rounds to), the
+        rest on Python floats (quicker for the few times a planner asks for)."""
+        if not len(times):
+            return []
+        start, psi0, omega = self.start_time, self.heading, self.yaw_rate
+        tau = np.maximum(np.asarray(times, dtype=float) - start, 0.0)
+        taus = tau.tolist()
+        if abs(omega) > 1e-9:
+            psi = psi0 + omega * tau
+            sin0, cos0 = np.sin(psi0), np.cos(psi0)
+            sin_integrals = ((np.sin(psi) - sin0) / omega).tolist()
+            cos_integrals = ((cos0 - np.cos(psi)) / omega).tolist()
+        else:
+            cos0, sin0 = float(np.cos(psi0)), float(np.sin(psi0))
+            sin_integrals = [t * cos0 for t in taus]
+            cos_integrals = [t * sin0 for t in taus]
+        origin_x, origin_y = self.origin[:2].tolist()
+        vx, vy = float(self.vx), float(self.vy)
+        points = [
+            (origin_x + vx * si - vy * ci, origin_y + vx * ci + vy * si)
+            for si, ci in zip(sin_integrals, cos_integrals)
+        ]
+        if self.path_offset is not None and self.path_rate > 0:
+            offset_x, offset_y = self.path_offset.tolist()
+            decays = np.exp(-self.path_rate * tau).tolist()
+            points = [(x + (1.0 - d) * offset_x, y + (1.0 - d) * offset_y) for (x, y), d in zip(points, decays)]
+        return points
+
     def horizontal_velocity(self, time: float) -> np.ndarray:
         """CoM velocity x, y [m/s] at ``time``, (2,): :meth:`sample`'s,
         without the rest of a reference (:meth:`horizontal_velocity_xy`)."""
