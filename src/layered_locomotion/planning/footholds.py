@@ -22,6 +22,7 @@ from one side of an edge to the other as the nominal point slides across it.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -51,6 +52,15 @@ _CHUNK = 8  # candidate footholds tested per vectorised call
 BOX_LOOP_POINTS = 100
 """From this many points :class:`GroundHeights` tests them box by box (quicker
 for many points), below it against every box at once (quicker for a few)."""
+
+
+@functools.lru_cache(maxsize=32)
+def _spaced(stop: float, count: int) -> np.ndarray:
+    """``np.linspace(0.0, stop, count)``, read only, kept: a swing's path
+    test asks for the same few at every call."""
+    values = np.linspace(0.0, stop, count)
+    values.setflags(write=False)
+    return values
 
 
 class GroundHeights:
@@ -635,10 +645,10 @@ class FootholdSelector:
         if self.heights.uniform(lower, upper):
             level = self.heights.at(start_x, start_y)
             return level, level
-        s = np.linspace(0.0, 1.0, samples)
+        s = _spaced(1.0, samples)
         xs = start[0] + s * (end[0] - start[0])
         ys = start[1] + s * (end[1] - start[1])
-        shifts = np.linspace(0.0, behind, 5) if behind > 0 else np.zeros(1)
+        shifts = _spaced(behind, 5) if behind > 0 else np.zeros(1)
         offsets = np.array([[0.0, 0.0], side, -side])
         # (samples, shifts, offsets) grid of points
         gx = xs[:, None, None] + shifts[None, :, None] * back[0] + offsets[None, None, :, 0]

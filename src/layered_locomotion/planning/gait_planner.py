@@ -44,6 +44,20 @@ def mean(values: list[float]) -> float:
     return total / len(values)
 
 
+def planned_phase(start_time: float, end_time: float, position, rotation: np.ndarray) -> ContactPhase:
+    """``ContactPhase(start_time, end_time, position, rotation)`` of values
+    the planner made: a stance of its gait (``end_time > start_time`` [s]),
+    ``position`` (3,) [m] (copied, read only) and ``rotation`` a read-only
+    (3, 3) array the planner keeps unchanged (:meth:`GaitPlanner._rotation`),
+    shared rather than copied. The same fields without the message's checks
+    and copies, which were a sixth of a call (about ten phases a call)."""
+    frozen = np.array(position, dtype=float)
+    frozen.setflags(write=False)
+    phase = object.__new__(ContactPhase)
+    phase.__dict__.update(start_time=start_time, end_time=end_time, position=frozen, rotation=rotation)
+    return phase
+
+
 def planner_terrain(terrain) -> TerrainHeight:
     """Ground heights a planner can know (:func:`~layered_locomotion.terrain.planner_heights`)."""
     return planner_heights(terrain)
@@ -183,7 +197,9 @@ class GaitPlanner(TrajectoryPlanner):
         )
         self._lift_off = {n: (0.0, np.array(initial_state.contact_positions[n], float)) for n in self.corners}
         self._swing_shapes: dict[str, SwingShape] = {}
+        self._step_shape = self.config.step_swing.model_dump()  # keyword arguments of a step-shaped swing
         self._hip_x = {n: float(self._hips[n][0]) for n in self.corners}
+        self._hip_height = rules.hip_height
         # Values that depend on a heading (and the hips, the command): kept
         # per exact heading, so a constant heading computes them once.
         self._per_heading: dict[tuple, object] = {}
@@ -286,6 +302,7 @@ class GaitPlanner(TrajectoryPlanner):
         used = 0
         standing_rotation = self._rotation(self.heading(time))
         hip_levels: dict[float, tuple[float, float]] = {}  # touchdown -> height and -sin(pitch) then (:meth:`_hip_at`)
+        moved_hips = rules.hip_drop != 0.0 or rules.hip_back != 0.0  # more hips to test than the expected one
         for name, stance, intervals, count in windows:
             clearance = self._clearance[name]
             if stance:
@@ -308,8 +325,10 @@ class GaitPlanner(TrajectoryPlanner):
                     x, y = com_x + turned_x + capture_x, com_y + turned_y + capture_y
                     if footholds.enabled:
                         leg_yaw = yaw + heading_error
-                        hip = self._hip_at(provisional, hip_x, hip_y, name, touchdown, sag, levels=hip_levels)
-                        hips = self._test_hips(hip, leg_yaw)
+                        touchdown_yaw = heading + yaw_rate * max(touchdown - time, 0.0)  # provisional.heading_at
+                        hips = self._hip_at(hip_x, hip_y, name, touchdown, touchdown_yaw, sag, levels=hip_levels)
+                        if moved_hips:
+                            hips = self._test_hips(hips, leg_yaw)
                         x, y = footholds.select_at(
                             name,
                             touchdown,
@@ -326,7 +345,7 @@ class GaitPlanner(TrajectoryPlanner):
                     if not placements:  # the foot's next placement
                         planned_heights.append(position[2])
                         grounds[name] = ground
-                placements.append(ContactPhase(touchdown, lift_off, position, rotation))
+                placements.append(planned_phase(touchdown, lift_off, position, rotation))
             phases[name] = tuple(placements)
             if not stance and placements:
                 _, lift_position = self._lift_off[name]
@@ -404,24 +423,25 @@ class GaitPlanner(TrajectoryPlanner):
 
     def _hip_at(
         self,
-        reference: VelocityCommandTrajectory,
         com_x: float,
         com_y: float,
         name: str,
         time: float,
+        yaw: float,
         sag: float = 0.0,
         *,
         levels: dict[float, tuple[float, float]] | None = None,
     ) -> tuple[float, float, float]:
         """Where ``name``'s hip will be at ``time`` [m]: above its nominal foot
-        position (the stance at reset) relative to the reference CoM
-        (``com_x``, ``com_y``) then, ``footholds.hip_height`` above the current
-        height profile at ``time`` (the body rises or comes down with the
-        steps) less ``sag`` (how far the measured CoM is below its reference
-        now). ``levels``: the profiles' height and pitch per time, filled and
-        reused within one planner call (feet touching down together), as
+        position (the stance at reset) turned by ``yaw`` (the reference
+        heading then [rad]) relative to the reference CoM (``com_x``,
+        ``com_y``) then, ``footholds.hip_height`` above the current height
+        profile at ``time`` (the body rises or comes down with the steps) less
+        ``sag`` (how far the measured CoM is below its reference now).
+        ``levels``: the profiles' height and pitch per time, filled and reused
+        within one planner call (feet touching down together), as
         (height, −sin pitch)."""
-        turned_x, turned_y = self._turned_hip(name, reference.heading_at(time))
+        turned_x, turned_y = self._turned_hip(name, yaw)
         kept = None if levels is None else levels.get(time)
         if kept is None:
             # The previous call's profiles, not replaced yet: the height and
@@ -431,7 +451,7 @@ class GaitPlanner(TrajectoryPlanner):
                 levels[time] = kept
         height, tilt_per_x = kept
         tilt = tilt_per_x * self._hip_x[name]  # nose down: front hips lower
-        return com_x + turned_x, com_y + turned_y, height - sag + tilt + self.config.footholds.hip_height
+        return com_x + turned_x, com_y + turned_y, height - sag + tilt + self._hip_height
 
     def _test_hips(self, hip: tuple[float, float, float], heading: float) -> tuple[float, ...]:
         """The hip positions the foothold's leg test is made from [m], flat:
@@ -502,7 +522,7 @@ class GaitPlanner(TrajectoryPlanner):
             obstacle_height=highest + self._clearance[name],
             lift_velocity=config.swing_lift_velocity,
             touchdown_velocity=config.swing_touchdown_velocity,
-            **(config.step_swing.model_dump() if crosses_step else {}),
+            **(self._step_shape if crosses_step else {}),
         )
 
     def _clear_swing(self, name: str, swing: SwingTrajectory) -> SwingTrajectory:
@@ -586,9 +606,8 @@ class GaitPlanner(TrajectoryPlanner):
         if abs(float(swing.end[2] - swing.start[2])) > STEP_HEIGHT:
             yield self._level_change_shape(swing), 0.0
         yield None, 0.0
-        step = self.config.step_swing.model_dump()
         for raise_by in SWING_RAISES:
-            yield step, raise_by
+            yield self._step_shape, raise_by
 
     def _level_change_shape(self, swing: SwingTrajectory) -> dict[str, float]:
         """The step shape with its rise and fall times in proportion to the

@@ -146,29 +146,29 @@ class VelocityCommandTrajectory(ComTrajectory):
         rest on Python floats (quicker for the few times a planner asks for)."""
         if not len(times):
             return []
-        start, psi0, omega = self.start_time, self.heading, self.yaw_rate
-        tau = np.maximum(np.asarray(times, dtype=float) - start, 0.0)
-        taus = tau.tolist()
+        psi0, omega = self.heading, self.yaw_rate
+        tau = np.maximum(np.asarray(times, dtype=float) - self.start_time, 0.0)
         if abs(omega) > 1e-9:
             psi = psi0 + omega * tau
-            sin0, cos0 = np.sin(psi0), np.cos(psi0)
-            sin_integrals = ((np.sin(psi) - sin0) / omega).tolist()
-            cos_integrals = ((cos0 - np.cos(psi)) / omega).tolist()
+            sin_integrals = ((np.sin(psi) - np.sin(psi0)) / omega).tolist()
+            cos_integrals = ((np.cos(psi0) - np.cos(psi)) / omega).tolist()
         else:
             cos0, sin0 = float(np.cos(psi0)), float(np.sin(psi0))
-            sin_integrals = [t * cos0 for t in taus]
-            cos_integrals = [t * sin0 for t in taus]
+            taus = tau.tolist()
+            sin_integrals, cos_integrals = [t * cos0 for t in taus], [t * sin0 for t in taus]
         origin_x, origin_y = self.origin[:2].tolist()
         vx, vy = float(self.vx), float(self.vy)
-        points = [
-            (origin_x + vx * si - vy * ci, origin_y + vx * ci + vy * si)
-            for si, ci in zip(sin_integrals, cos_integrals)
+        if self.path_offset is None or not self.path_rate > 0:
+            return [
+                (origin_x + vx * si - vy * ci, origin_y + vx * ci + vy * si)
+                for si, ci in zip(sin_integrals, cos_integrals)
+            ]
+        offset_x, offset_y = self.path_offset.tolist()
+        decays = np.exp(-self.path_rate * tau).tolist()
+        return [
+            (origin_x + vx * si - vy * ci + (1.0 - d) * offset_x, origin_y + vx * ci + vy * si + (1.0 - d) * offset_y)
+            for si, ci, d in zip(sin_integrals, cos_integrals, decays)
         ]
-        if self.path_offset is not None and self.path_rate > 0:
-            offset_x, offset_y = self.path_offset.tolist()
-            decays = np.exp(-self.path_rate * tau).tolist()
-            points = [(x + (1.0 - d) * offset_x, y + (1.0 - d) * offset_y) for (x, y), d in zip(points, decays)]
-        return points
 
     def horizontal_velocity(self, time: float) -> np.ndarray:
         """CoM velocity x, y [m/s] at ``time``, (2,): :meth:`sample`'s,
