@@ -600,10 +600,12 @@ class FootholdSelector:
 
         if self._valid_on_one_level(nominal, foot_height=foot_height, hip=hip, heading=heading, level=level):
             return FootholdDecision(**inputs, choice=nominal, fixed=None)  # what the search finds first
+        if self._nominal_valid(nominal, foot_height=foot_height, hip=hip, heading=heading, level=level):
+            return FootholdDecision(**inputs, choice=nominal, fixed=None)  # the search's first candidate
         along = np.array([math.cos(heading), math.sin(heading)])
         across = np.array([-along[1], along[0]])
         groups = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
-        starts = np.cumsum([0, *(len(group) for group in groups)]).tolist()
+        starts = [0, 1, 1 + len(groups[1]), 1 + len(groups[1]) + len(groups[2])]
         # The ground tests of every candidate of every group at once
         # (elementwise: the same results as group by group, chunk by chunk).
         candidates = np.concatenate(groups)
@@ -625,6 +627,26 @@ class FootholdSelector:
         if choice is None:
             choice = nominal
         return FootholdDecision(**inputs, choice=choice, fixed=None)
+
+    def _nominal_valid(
+        self, nominal: np.ndarray, *, foot_height: float, hip: np.ndarray | None, heading: float, level: float | None
+    ) -> bool:
+        """The search's first candidate, ``nominal`` (2,) alone in its group,
+        passes its tests (on ``level``, if given), tested as the search tests
+        it (its ground, level and leg tests are elementwise; its leg test's
+        chunk is itself): most searches end there, and then the other
+        candidates need no test."""
+        first = nominal[None]
+        ground = self.heights(first[:, 0], first[:, 1])
+        ok = self._level_around(first, ground)
+        if level is not None:
+            ok &= np.abs(ground - level) <= self.level_tolerance
+        if not ok[0]:
+            return False
+        if hip is None:
+            return True
+        rows = np.zeros(1, dtype=np.intp)
+        return bool(self._legs_clear_at(first, ground, foot_height=foot_height, hip=hip, heading=heading, rows=rows)[0])
 
     def path_height(
         self, start: np.ndarray, end: np.ndarray, heading: float, *, behind: float = 0.0, samples: int = 16

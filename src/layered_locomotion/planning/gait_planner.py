@@ -175,6 +175,7 @@ class GaitPlanner(TrajectoryPlanner):
         feet_height = float(np.mean([initial_state.contact_positions[n][2] for n in self.corners]))
         self._nominal_height = self.config.com_height if self.config.com_height is not None else com[2] - feet_height
         self._height = HeightProfile.constant(float(com[2]))
+        self._capture_gain = self.config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2])
         self._pitch = HeightProfile.constant(0.0)
         front = [n for n in self.corners if self._hips[n][0] > 0.0]
         rear = [n for n in self.corners if self._hips[n][0] <= 0.0]
@@ -269,8 +270,9 @@ class GaitPlanner(TrajectoryPlanner):
 
         provisional = reference(HeightProfile.constant(current_height))
         reference_x, reference_y = provisional.horizontal_velocity_xy(time)
-        measured_x, measured_y = state.com_velocity[:2].tolist()
-        gain = config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2])
+        momentum_x, momentum_y = state.centroidal.linear_momentum[:2].tolist()
+        measured_x, measured_y = momentum_x / state.mass, momentum_y / state.mass  # state.com_velocity
+        gain = self._capture_gain
         capture_x, capture_y = gain * (measured_x - reference_x), gain * (measured_y - reference_y)
 
         # How far the body is below its reference now (a load the controllers
@@ -315,8 +317,9 @@ class GaitPlanner(TrajectoryPlanner):
                     position = state.contact_positions[name]
                     rotation = standing_rotation
                     if not placements:
-                        planned_heights.append(float(position[2]))
-                        grounds[name] = ground_at(float(position[0]), float(position[1]))
+                        standing_x, standing_y, standing_z = np.asarray(position, float).tolist()
+                        planned_heights.append(standing_z)
+                        grounds[name] = ground_at(standing_x, standing_y)
                 else:
                     (com_x, com_y), (hip_x, hip_y) = horizontal[index], horizontal[index + count]
                     index += 1
@@ -383,11 +386,10 @@ class GaitPlanner(TrajectoryPlanner):
             elapsed = time - self._path_time
             path_x, path_y = path_x + velocity_x * elapsed, path_y + velocity_y * elapsed
         self._path_time = time
-        normal = self._normal(heading)
+        normal, (normal_x, normal_y) = self._normal(heading)
         leash = self.config.path_leash
         # numpy's dot (not two products and a sum): the same rounding as ever.
         lateral = min(max(float(np.array([path_x - com_x, path_y - com_y]) @ normal), -leash), leash)
-        normal_x, normal_y = normal.tolist()
         offset_x, offset_y = lateral * normal_x, lateral * normal_y
         self._path = (com_x + offset_x, com_y + offset_y)
         return np.array([offset_x, offset_y])
@@ -402,13 +404,15 @@ class GaitPlanner(TrajectoryPlanner):
             self._remember(key, velocity)
         return velocity
 
-    def _normal(self, heading: float) -> np.ndarray:
-        """The unit vector left of ``heading`` (x, y), kept per heading."""
+    def _normal(self, heading: float) -> tuple[np.ndarray, tuple[float, float]]:
+        """The unit vector left of ``heading`` (x, y), as an array and as two
+        floats, kept per heading."""
         key = ("normal", heading, math.copysign(1.0, heading))
         normal = self._per_heading.get(key)
         if normal is None:
-            normal = np.array([-math.sin(heading), math.cos(heading)])
-            normal.setflags(write=False)
+            vector = np.array([-math.sin(heading), math.cos(heading)])
+            vector.setflags(write=False)
+            normal = (vector, tuple(vector.tolist()))
             self._remember(key, normal)
         return normal
 

@@ -9,6 +9,33 @@ import numpy as np
 
 from layered_locomotion.messages import CentroidalReference, ComTrajectory
 
+KEPT_VALUES = 256
+"""Values :func:`numpy_cos_sin` and :func:`numpy_exp` keep before they empty their store."""
+
+_kept: dict[tuple, tuple[float, ...]] = {}
+
+
+def _kept_value(kind: str, value: float, compute) -> tuple[float, ...]:
+    # Keyed by the exact value and its sign (-0.0 is not 0.0 to sin).
+    key = (kind, value, math.copysign(1.0, value))
+    kept = _kept.get(key)
+    if kept is None:
+        if len(_kept) >= KEPT_VALUES:
+            _kept.clear()
+        kept = _kept[key] = compute(value)
+    return kept
+
+
+def numpy_cos_sin(angle: float) -> tuple[float, float]:
+    """``float(np.cos(angle)), float(np.sin(angle))`` [rad], kept per exact
+    angle: a planner asks for those of the same heading at every call."""
+    return _kept_value("cos_sin", angle, lambda a: (float(np.cos(a)), float(np.sin(a))))
+
+
+def numpy_exp(value: float) -> float:
+    """``float(np.exp(value))``, kept per exact value like :func:`numpy_cos_sin`."""
+    return _kept_value("exp", value, lambda v: (float(np.exp(v)),))[0]
+
 
 class HeightProfile(ComTrajectory):
     """A CoM height (or any scalar, e.g. the base pitch) moving to ``target``
@@ -153,7 +180,7 @@ class VelocityCommandTrajectory(ComTrajectory):
             sin_integrals = ((np.sin(psi) - np.sin(psi0)) / omega).tolist()
             cos_integrals = ((np.cos(psi0) - np.cos(psi)) / omega).tolist()
         else:
-            cos0, sin0 = float(np.cos(psi0)), float(np.sin(psi0))
+            cos0, sin0 = numpy_cos_sin(psi0)
             taus = tau.tolist()
             sin_integrals, cos_integrals = [t * cos0 for t in taus], [t * sin0 for t in taus]
         origin_x, origin_y = self.origin[:2].tolist()
@@ -182,11 +209,11 @@ class VelocityCommandTrajectory(ComTrajectory):
         tau = max(time - self.start_time, 0.0)
         moving = 1.0 if time >= self.start_time else 0.0
         psi = self.heading + self.yaw_rate * tau
-        cos, sin = float(np.cos(psi)), float(np.sin(psi))
+        cos, sin = numpy_cos_sin(psi)
         velocity_x = moving * (self.vx * cos - self.vy * sin)
         velocity_y = moving * (self.vx * sin + self.vy * cos)
         if self.path_offset is not None and self.path_rate > 0:
-            rate = self.path_rate * float(np.exp(-self.path_rate * tau))
+            rate = self.path_rate * numpy_exp(-self.path_rate * tau)
             offset_x, offset_y = self.path_offset.tolist()
             velocity_x, velocity_y = velocity_x + rate * offset_x, velocity_y + rate * offset_y
         return velocity_x, velocity_y
