@@ -103,12 +103,15 @@ class GroundHeights:
         """The ground is one level on the rectangle [lower, upper] (x, y) [m]:
         no box's edge is in it or within ``EDGE_MARGIN`` of it (each box
         contains it or misses it). ``False`` when unknown (pitched boxes)."""
+        return self.uniform_on(float(lower[0]), float(lower[1]), float(upper[0]), float(upper[1]))
+
+    def uniform_on(self, x0: float, y0: float, x1: float, y1: float) -> bool:
+        """:meth:`uniform` on the rectangle [x0, x1] × [y0, y1] [m] given as floats."""
         if not self.terrain.boxes:
             return True
         if not self.level_only:
             return False
-        x0, y0 = float(lower[0]) - EDGE_MARGIN, float(lower[1]) - EDGE_MARGIN
-        x1, y1 = float(upper[0]) + EDGE_MARGIN, float(upper[1]) + EDGE_MARGIN
+        x0, y0, x1, y1 = x0 - EDGE_MARGIN, y0 - EDGE_MARGIN, x1 + EDGE_MARGIN, y1 + EDGE_MARGIN
         for bx0, by0, bx1, by1 in self._rectangles:
             misses = x1 < bx0 or x0 > bx1 or y1 < by0 or y0 > by1
             if not misses and not (bx0 < x0 and x1 < bx1 and by0 < y0 and y1 < by1):
@@ -405,7 +408,7 @@ class FootholdSelector:
                     return False
                 x0, x1 = min(x0, kx - w, hx - w, x - w), max(x1, kx + w, hx + w, x + w)
                 y0, y1 = min(y0, ky - w, hy - w, y - w), max(y1, ky + w, hy + w, y + w)
-        return self.heights.uniform(np.array([x0, y0]), np.array([x1, y1]))
+        return self.heights.uniform_on(x0, y0, x1, y1)
 
     def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
         """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip`` (3,)."""
@@ -655,18 +658,23 @@ class FootholdSelector:
         between two points (x, y used) and on the same segment moved back along
         ``heading`` by up to ``behind`` [m] (where the shin of a leg with its
         knee backwards passes), widened by the leg's half width."""
-        back = -np.array([math.cos(heading), math.sin(heading)])
-        side = LEG_HALF_WIDTH * np.array([back[1], -back[0]])
+        back_x, back_y = -math.cos(heading), -math.sin(heading)
+        side_x, side_y = LEG_HALF_WIDTH * back_y, LEG_HALF_WIDTH * -back_x
         # Ground of one level under the whole grid (a rectangle holding it):
         # every sample has the height at the start.
         (start_x, start_y), (end_x, end_y) = np.asarray(start, float)[:2].tolist(), np.asarray(end, float)[:2].tolist()
-        shift_x, shift_y = (max(behind, 0.0) * back).tolist()
-        side_x, side_y = np.abs(side).tolist()
-        lower = np.array([min(start_x, end_x) + min(shift_x, 0.0) - side_x, min(start_y, end_y) + min(shift_y, 0.0) - side_y])
-        upper = np.array([max(start_x, end_x) + max(shift_x, 0.0) + side_x, max(start_y, end_y) + max(shift_y, 0.0) + side_y])
-        if self.heights.uniform(lower, upper):
+        reach = max(behind, 0.0)
+        shift_x, shift_y = reach * back_x, reach * back_y
+        width_x, width_y = abs(side_x), abs(side_y)
+        if self.heights.uniform_on(
+            min(start_x, end_x) + min(shift_x, 0.0) - width_x,
+            min(start_y, end_y) + min(shift_y, 0.0) - width_y,
+            max(start_x, end_x) + max(shift_x, 0.0) + width_x,
+            max(start_y, end_y) + max(shift_y, 0.0) + width_y,
+        ):
             level = self.heights.at(start_x, start_y)
             return level, level
+        back, side = np.array([back_x, back_y]), np.array([side_x, side_y])
         s = _spaced(1.0, samples)
         xs = start[0] + s * (end[0] - start[0])
         ys = start[1] + s * (end[1] - start[1])

@@ -599,9 +599,7 @@ class GaitPlanner(TrajectoryPlanner):
         ):
             return False
         (start_x, start_y), (end_x, end_y) = swing.start[:2].tolist(), swing.end[:2].tolist()
-        lower = np.array([min(start_x, end_x), min(start_y, end_y)])
-        upper = np.array([max(start_x, end_x), max(start_y, end_y)])
-        return self.footholds.heights.uniform(lower, upper)
+        return self.footholds.heights.uniform_on(min(start_x, end_x), min(start_y, end_y), max(start_x, end_x), max(start_y, end_y))
 
     def _swing_variants(self, swing: SwingTrajectory):
         """(shape or ``None`` for ``swing``'s own, extra apex [m]) to try in

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import struct
 
 import numpy as np
@@ -153,21 +154,27 @@ class SwingTrajectory(FootTrajectory):
         return SwingSample(position, velocity, acceleration)
 
 
-    def position_at(self, time: float) -> tuple[float, float, float]:
-        """:meth:`sample`'s position [m] at ``time`` [s] (x, y, z), on Python
-        floats: the same operations, without the velocity and acceleration
-        (quicker for the many points of a path)."""
+    def positions_at(self, times: list[float]) -> list[tuple[float, float, float]]:
+        """:meth:`sample`'s positions [m] at ``times`` [s] (x, y, z each), on
+        Python floats: the same operations, without the velocities and
+        accelerations (quicker for the many points of a path)."""
         duration = self.end_time - self.start_time
-        value = quintic_blend((time - self.start_time - self._move_start) / self._move_time)[0]
-        (start_x, start_y, start_z), (end_x, end_y, end_z) = self.start.tolist(), self.end.tolist()
-        tau = min(max(time - self.start_time, 0.0), duration)
-        if tau < self._rise_time:
-            z = _evaluate_position(self._rise.tolist(), tau)
-        elif tau < duration - self._fall_time:
-            z = float(self.top)
-        else:
-            z = _evaluate_position(self._fall.tolist(), tau - (duration - self._fall_time))
-        return start_x + value * (end_x - start_x), start_y + value * (end_y - start_y), z
+        (start_x, start_y, _), (end_x, end_y, _) = self.start.tolist(), self.end.tolist()
+        delta_x, delta_y = end_x - start_x, end_y - start_y
+        rise, fall, top = self._rise.tolist(), self._fall.tolist(), float(self.top)
+        level_end = duration - self._fall_time
+        positions = []
+        for time in times:
+            value = quintic_blend((time - self.start_time - self._move_start) / self._move_time)[0]
+            tau = min(max(time - self.start_time, 0.0), duration)
+            if tau < self._rise_time:
+                z = _evaluate_position(rise, tau)
+            elif tau < level_end:
+                z = top
+            else:
+                z = _evaluate_position(fall, tau - level_end)
+            positions.append((start_x + value * delta_x, start_y + value * delta_y, z))
+        return positions
 
 
 class ShiftedSwing(FootTrajectory):
@@ -204,10 +211,20 @@ class ShiftedSwing(FootTrajectory):
 def swing_path(swing: SwingTrajectory, *, samples: int = 24) -> tuple[np.ndarray, np.ndarray]:
     """Times (n,) [s] and foot positions (n, 3) [m] along a swing, lift-off
     and touchdown excluded (the foot is on the ground there)."""
-    times = np.linspace(swing.start_time, swing.end_time, samples + 2)[1:-1]
-    if isinstance(swing, SwingTrajectory):
-        return times, np.array([swing.position_at(t) for t in times.tolist()])
+    times = _inner_times(swing.start_time, swing.end_time, samples)
+    if type(swing) is SwingTrajectory:
+        return times, np.array(swing.positions_at(times.tolist()))
     return times, np.array([swing.sample(float(t)).position for t in times])
+
+
+@functools.lru_cache(maxsize=64)
+def _inner_times(start_time: float, end_time: float, samples: int) -> np.ndarray:
+    """``samples`` times [s] evenly inside (start_time, end_time), read only;
+    kept: the variants of one swing, and that swing at later planner calls,
+    are sampled at the same times."""
+    times = np.linspace(start_time, end_time, samples + 2)[1:-1]
+    times.setflags(write=False)
+    return times
 
 
 def swing_clearance(swing: SwingTrajectory, ground, *, samples: int = 24) -> float:
