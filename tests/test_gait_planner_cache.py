@@ -1,11 +1,14 @@
 """The gait planner's caches and shortcuts give what computing afresh gives,
 bit for bit: per-heading values (a new heading, a new command, new hips at a
 reset), foothold decisions kept per placement, the one-level shortcuts of the
-swing and path tests on stairs, and the float paths of the reference."""
+swing and path tests on stairs, the float paths of the reference and of a
+swing's path, the swing solves and numpy values kept per exact input, and the
+phases the planner builds itself."""
 
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -14,13 +17,18 @@ from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import ContactSpec, FloatingMassRobot
 from layered_locomotion.config.scenario import ScenarioConfig
 from layered_locomotion.messages import CentroidalState, ContactPhase, RobotState
+from layered_locomotion.planning import footholds as footholds_module
+from layered_locomotion.planning import swing as swing_module
+from layered_locomotion.planning import velocity_reference as reference_module
 from layered_locomotion.planning.footholds import FootholdSelector
-from layered_locomotion.planning.gait_planner import mean
+from layered_locomotion.planning.gait_planner import mean, planned_phase
 from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
-from layered_locomotion.planning.swing import SwingTrajectory
+from layered_locomotion.planning.swing import SwingTrajectory, swing_path
 from layered_locomotion.planning.velocity_reference import (
     HeightProfile,
     VelocityCommandTrajectory,
+    numpy_cos_sin,
+    numpy_exp,
 )
 
 HIPS = {"FL": (0.24, 0.13), "FR": (0.24, -0.13), "RL": (-0.24, 0.13), "RR": (-0.24, -0.13)}
@@ -180,7 +188,7 @@ def test_path_height_over_one_level_is_the_sampled_grid():
     selector = stairs_planner().footholds
     sampled = FootholdSelector(selector.terrain, flat_radius=0.06, level_tolerance=0.01, thigh_length=0.25,
                                calf_length=0.25, leg_clearance=0.04, max_shift=0.15)
-    sampled.heights.uniform = lambda lower, upper: False  # always the grid
+    sampled.heights.uniform_on = lambda x0, y0, x1, y1: False  # always the grid
     rng, settled = np.random.default_rng(5), 0
     for _ in range(400):
         start = np.array([rng.uniform(-0.2, 2.0), rng.uniform(-0.8, 0.8), 0.0])
@@ -323,3 +331,140 @@ def test_ground_heights_of_many_points_box_by_box_are_those_of_few():
         few = np.array([heights(np.array([a]), np.array([b]))[0] for a, b in zip(x.ravel(), y.ravel())]).reshape(shape)
         assert many.tolist() == few.tolist()
         assert len(set(many.ravel().tolist())) >= 3  # several levels were hit
+
+
+def empty_module_caches() -> None:
+    """Empty what the planning modules keep across planners (swing solves,
+    numpy values, sample times and grid fractions)."""
+    swing_module._hermites.clear()
+    reference_module._kept.clear()
+    swing_module._inner_times.cache_clear()
+    footholds_module._spaced.cache_clear()
+
+
+@pytest.mark.parametrize("yaw_rate", [0.0, 0.4])
+def test_a_planner_with_the_module_caches_emptied_at_every_call_plans_the_same(yaw_rate):
+    """On stairs, walking and turning: the plans are the same, bit for bit,
+    whether what the modules keep was kept from the previous call or
+    computed afresh for this one, and the caches were used."""
+    options = {"forward_speed": 0.3, "yaw_rate": yaw_rate, "start_time": 0.2, "path_gain": 1.0}
+    ground = stairs_planner().footholds.heights.at
+    states = walk(speed=0.3, seconds=3.0, seed=13, ground=ground)
+    kept, fresh = build_planner(terrain=STAIRS, **options), build_planner(terrain=STAIRS, **options)
+    for planner in (kept, fresh):
+        planner.reset(initial_state=states[0])
+    filled = 0
+    for state in states:
+        made = flat(kept.step(state, tick=state.tick, time=state.time))
+        filled += bool(swing_module._hermites) and bool(reference_module._kept)
+        empty_module_caches()
+        assert same(made, flat(fresh.step(state, tick=state.tick, time=state.time))), state.time
+    assert filled > len(states) // 2
+
+
+def test_kept_swing_solves_are_what_solving_gives_and_new_inputs_are_solved():
+    """A swing's vertical solve kept per exact inputs: the kept coefficients
+    are the solve's, read only; other inputs (a new end height, -0.0 for 0.0
+    as a speed) are solved afresh, not given a kept set; a full store is emptied."""
+    swing_module._hermites.clear()
+    rng = np.random.default_rng(14)
+    for _ in range(100):
+        inputs = (rng.uniform(0.05, 0.2), rng.uniform(0.0, 0.1), rng.choice([0.0, 0.3]), rng.uniform(0.1, 0.3), 0.0)
+        kept = swing_module._hermite(*inputs)
+        assert swing_module._hermite(*inputs) is kept and not kept.flags.writeable
+        assert kept.tolist() == swing_module._solve_hermite(*inputs).tolist()
+        moved = (*inputs[:3], inputs[3] + 0.01, inputs[4])
+        assert swing_module._hermite(*moved).tolist() == swing_module._solve_hermite(*moved).tolist() != kept.tolist()
+    duration, p0, v0, p1 = 0.1, 0.02, 0.0, 0.1
+    falling, signed = swing_module._hermite(duration, p0, v0, p1, 0.0), swing_module._hermite(duration, p0, v0, p1, -0.0)
+    assert falling is not signed
+    assert [math.copysign(1.0, v) for v in signed.tolist()] == [
+        math.copysign(1.0, v) for v in swing_module._solve_hermite(duration, p0, v0, p1, -0.0).tolist()
+    ]
+    for index in range(swing_module.HERMITES_KEPT + 5):
+        swing_module._hermite(0.1, 0.0, 0.0, 0.05 + 1e-4 * index, 0.0)
+    assert len(swing_module._hermites) <= swing_module.HERMITES_KEPT
+
+
+def test_a_swing_path_on_floats_is_the_samples():
+    """``swing_path`` of a swing (plain, step-shaped, with lift and touchdown
+    speeds): the times of ``np.linspace`` inside the swing, and the positions
+    ``sample`` gives there, bit for bit; ``positions_at`` also outside the swing."""
+    rng = np.random.default_rng(15)
+    for trial in range(200):
+        start = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0.0, 0.2)])
+        end = start + [rng.uniform(-0.3, 0.3), rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1)]
+        shape = {} if trial % 2 else {"rise_fraction": 0.3, "fall_fraction": 0.5, "move_start": 0.1, "move_end": 0.8}
+        begin = rng.uniform(0.0, 3.0)
+        swing = SwingTrajectory(
+            start_time=begin, end_time=begin + rng.uniform(0.1, 0.4), start=start, end=end, apex=rng.uniform(0.0, 0.1),
+            obstacle_height=rng.choice([None, 0.15]), lift_velocity=rng.choice([0.0, 0.2]),
+            touchdown_velocity=rng.choice([0.0, 0.1]), **shape,
+        )
+        samples = int(rng.integers(1, 30))
+        times, points = swing_path(swing, samples=samples)
+        assert times.tolist() == np.linspace(swing.start_time, swing.end_time, samples + 2)[1:-1].tolist()
+        assert points.tolist() == [swing.sample(t).position.tolist() for t in times.tolist()]
+        outside = [swing.start_time - 0.05, swing.end_time, swing.end_time + 0.05]
+        assert [list(p) for p in swing.positions_at(outside)] == [swing.sample(t).position.tolist() for t in outside]
+
+
+def test_horizontal_on_floats_is_horizontal():
+    rng = np.random.default_rng(16)
+    for _ in range(300):
+        reference = VelocityCommandTrajectory(
+            start_time=1.0, origin=np.array([0.1, -0.2, 0.4]), heading=rng.uniform(-math.pi, math.pi),
+            body_velocity=(rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2)), yaw_rate=rng.choice([0.0, 0.3, -0.7]),
+            height=HeightProfile.constant(0.4), path_offset=rng.uniform(-0.1, 0.1, 2) if rng.uniform() < 0.7 else None,
+            path_rate=rng.choice([0.0, 1.0, 2.5]),
+        )
+        times = (1.0 + rng.uniform(-0.2, 1.0, int(rng.integers(1, 20)))).tolist()
+        assert [list(point) for point in reference.horizontal_xy(times)] == reference.horizontal(times).tolist()
+    assert reference.horizontal_xy([]) == []
+
+
+def test_kept_numpy_values_are_numpys_with_the_sign_of_zero():
+    reference_module._kept.clear()
+    rng = np.random.default_rng(17)
+    for value in [*rng.uniform(-4.0, 4.0, 50).tolist(), 0.0, -0.0, math.pi]:
+        for _ in range(2):  # computed, then kept
+            cos, sin = numpy_cos_sin(value)
+            assert (cos, sin) == (float(np.cos(value)), float(np.sin(value)))
+            assert math.copysign(1.0, sin) == math.copysign(1.0, float(np.sin(value)))
+            assert numpy_exp(value) == float(np.exp(value))
+    assert math.copysign(1.0, numpy_cos_sin(-0.0)[1]) == -1.0 and math.copysign(1.0, numpy_cos_sin(0.0)[1]) == 1.0
+    for index in range(reference_module.KEPT_VALUES + 5):
+        numpy_exp(1e-3 * index)
+    assert len(reference_module._kept) <= reference_module.KEPT_VALUES
+
+
+def phase_values(phase: ContactPhase) -> tuple:
+    return phase.start_time, phase.end_time, phase.position.tolist(), phase.rotation.tolist()
+
+
+def test_a_planned_phase_is_the_contact_phase_of_its_values():
+    rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    rotation.setflags(write=False)
+    for position in [(0.1, -0.2, 0.03), np.array([0.4, 0.0, 0.1])]:
+        made, checked = planned_phase(0.5, 0.8, position, rotation), ContactPhase(0.5, 0.8, position, rotation)
+        assert phase_values(made) == phase_values(checked) and list(vars(made)) == list(vars(checked))
+        assert made.position.dtype == float and made.position.shape == (3,)
+        assert not made.position.flags.writeable and not made.rotation.flags.writeable
+        assert made.is_active(0.6) and not made.is_active(0.8)
+        assert phase_values(pickle.loads(pickle.dumps(made))) == phase_values(checked)
+    source = np.array([0.4, 0.0, 0.1])
+    made = planned_phase(0.5, 0.8, source, rotation)
+    source[0] = 9.0  # the phase holds its own copy of the position
+    assert made.position.tolist() == [0.4, 0.0, 0.1]
+
+
+def test_uniform_on_floats_is_uniform():
+    heights = stairs_planner().footholds.heights
+    rng, levels = np.random.default_rng(18), 0
+    for _ in range(500):
+        lower = np.array([rng.uniform(-0.2, 2.0), rng.uniform(-1.0, 1.0)])
+        upper = lower + rng.uniform(0.0, 0.3, 2)
+        one = heights.uniform(lower, upper)
+        assert heights.uniform_on(*lower.tolist(), *upper.tolist()) == one
+        levels += one
+    assert 0 < levels < 500
