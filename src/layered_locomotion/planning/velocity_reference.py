@@ -175,26 +175,33 @@ class VelocityCommandTrajectory(ComTrajectory):
             return []
         psi0, omega = self.heading, self.yaw_rate
         tau = np.maximum(np.asarray(times, dtype=float) - self.start_time, 0.0)
+        origin_x, origin_y = self.origin[:2].tolist()
+        vx, vy = float(self.vx), float(self.vy)
+        path = self.path_offset is not None and self.path_rate > 0
+        offset_x, offset_y = self.path_offset.tolist() if path else (0.0, 0.0)
+        decays = np.exp(-self.path_rate * tau).tolist() if path else None
         if abs(omega) > 1e-9:
             psi = psi0 + omega * tau
             sin_integrals = ((np.sin(psi) - np.sin(psi0)) / omega).tolist()
             cos_integrals = ((np.cos(psi0) - np.cos(psi)) / omega).tolist()
-        else:
-            cos0, sin0 = numpy_cos_sin(psi0)
-            taus = tau.tolist()
-            sin_integrals, cos_integrals = [t * cos0 for t in taus], [t * sin0 for t in taus]
-        origin_x, origin_y = self.origin[:2].tolist()
-        vx, vy = float(self.vx), float(self.vy)
-        if self.path_offset is None or not self.path_rate > 0:
-            return [
+            points = [
                 (origin_x + vx * si - vy * ci, origin_y + vx * ci + vy * si)
                 for si, ci in zip(sin_integrals, cos_integrals)
             ]
-        offset_x, offset_y = self.path_offset.tolist()
-        decays = np.exp(-self.path_rate * tau).tolist()
+            if not path:
+                return points
+            return [(x + (1.0 - d) * offset_x, y + (1.0 - d) * offset_y) for (x, y), d in zip(points, decays)]
+        # Straight: the integrals are tau cos ψ0 and tau sin ψ0.
+        cos0, sin0 = numpy_cos_sin(psi0)
+        taus = tau.tolist()
+        if not path:
+            return [(origin_x + vx * (t * cos0) - vy * (t * sin0), origin_y + vx * (t * sin0) + vy * (t * cos0)) for t in taus]
         return [
-            (origin_x + vx * si - vy * ci + (1.0 - d) * offset_x, origin_y + vx * ci + vy * si + (1.0 - d) * offset_y)
-            for si, ci, d in zip(sin_integrals, cos_integrals, decays)
+            (
+                origin_x + vx * (t * cos0) - vy * (t * sin0) + (1.0 - d) * offset_x,
+                origin_y + vx * (t * sin0) + vy * (t * cos0) + (1.0 - d) * offset_y,
+            )
+            for t, d in zip(taus, decays)
         ]
 
     def horizontal_velocity(self, time: float) -> np.ndarray:
