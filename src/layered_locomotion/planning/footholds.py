@@ -340,7 +340,10 @@ class FootholdSelector:
         along = (calf**2 - thigh**2 + length**2) / (2 * length)
         off = np.sqrt(np.maximum(calf**2 - along**2, 0.0))
         ku, kw = along * eu - off * ew, along * ew + off * eu  # rotated +90°: behind the foot-hip line
-        knees = np.column_stack([feet[:, 0] + ku * forward[0], feet[:, 1] + ku * forward[1], feet[:, 2] + kw])
+        knees = np.empty((len(ku), 3))  # filled column by column: np.column_stack's values, without its wrapper
+        knees[:, 0] = feet[:, 0] + ku * forward[0]
+        knees[:, 1] = feet[:, 1] + ku * forward[1]
+        knees[:, 2] = feet[:, 2] + kw
         points = np.concatenate(
             [
                 feet[:, None] + _CALF_SAMPLES[None, :, None] * (knees - feet)[:, None],
@@ -448,7 +451,9 @@ class FootholdSelector:
         ``foot_height`` above ``ground`` (n,), from ``hip`` (3,), or from each
         of (k, 3); with ``rows`` (indices into the n feet) those feet's only,
         the same as among all n."""
-        feet = np.column_stack([xy, ground + foot_height])
+        feet = np.empty((len(xy), 3))  # np.column_stack([xy, ground + foot_height]), without its wrapper
+        feet[:, :2] = xy
+        feet[:, 2] = ground + foot_height
         hips = np.asarray(hip, float)
         if hips.ndim == 1:
             return self._legs_clear(feet, ground, hips, heading, rows=rows)
