@@ -21,6 +21,7 @@ from layered_locomotion.planning import footholds as footholds_module
 from layered_locomotion.planning import swing as swing_module
 from layered_locomotion.planning import velocity_reference as reference_module
 from layered_locomotion.planning.footholds import FootholdSelector
+from layered_locomotion.planning.gait import TROT_OFFSETS, PeriodicGait
 from layered_locomotion.planning.gait_planner import mean, planned_phase
 from layered_locomotion.planning.gait_planner_config import GaitPlannerConfig
 from layered_locomotion.planning.swing import SwingTrajectory, swing_path
@@ -468,3 +469,12 @@ def test_uniform_on_floats_is_uniform():
         assert heights.uniform_on(*lower.tolist(), *upper.tolist()) == one
         levels += one
     assert 0 < levels < 500
+
+
+def test_in_stance_is_the_phase_below_the_duty_factor():
+    gait = PeriodicGait(offsets=TROT_OFFSETS, frequency=2.0, duty_factor=0.6, start_time=0.5)
+    rng = np.random.default_rng(19)
+    times = [*rng.uniform(0.0, 20.0, 2000).tolist(), *(0.5 + 0.05 * k for k in range(200))]  # and at the phase edges
+    for name in TROT_OFFSETS:
+        for time in times:
+            assert gait.in_stance(name, time) == (time < 0.5 or gait.phase(name, time) < 0.6)

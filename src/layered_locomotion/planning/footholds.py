@@ -95,8 +95,8 @@ class GroundHeights:
             return self.terrain(x, y)
         height = 0.0
         for cx, cy, hx, hy, top in self._level_boxes:
-            if abs(x - cx) <= hx and abs(y - cy) <= hy:
-                height = max(height, top)
+            if abs(x - cx) <= hx and abs(y - cy) <= hy and top > height:  # max(height, top)
+                height = top
         return height
 
     def uniform(self, lower: np.ndarray, upper: np.ndarray) -> bool:

@@ -62,7 +62,8 @@ class PeriodicGait:
     def in_stance(self, name: str, time: float) -> bool:
         if time < self.start_time:
             return True
-        return self.phase(name, time) < self.duty_factor
+        cycles = self.frequency * (time - self.start_time) + self.offsets[name]  # phase(), inline: asked every call
+        return cycles - math.floor(cycles) < self.duty_factor
 
     def stance_intervals(self, name: str, begin: float, end: float) -> list[tuple[float, float]]:
         """Stance intervals ``(touchdown, lift-off)`` [s] overlapping [begin, end],

@@ -305,6 +305,9 @@ class GaitPlanner(TrajectoryPlanner):
         standing_rotation = self._rotation(self.heading(time))
         hip_levels: dict[float, tuple[float, float]] = {}  # touchdown -> height and -sin(pitch) then (:meth:`_hip_at`)
         moved_hips = rules.hip_drop != 0.0 or rules.hip_back != 0.0  # more hips to test than the expected one
+        # Bound once: looked up for every placement.
+        turned_hip, rotation_of, hip_at, select_at = self._turned_hip, self._rotation, self._hip_at, footholds.select_at
+        search_footholds = footholds.enabled
         for name, stance, intervals, count in windows:
             clearance = self._clearance[name]
             if stance:
@@ -324,15 +327,15 @@ class GaitPlanner(TrajectoryPlanner):
                     (com_x, com_y), (hip_x, hip_y) = horizontal[index], horizontal[index + count]
                     index += 1
                     yaw = heading + yaw_rate * max(0.5 * (touchdown + lift_off) - time, 0.0)  # provisional.heading_at
-                    turned_x, turned_y = self._turned_hip(name, yaw)
+                    turned_x, turned_y = turned_hip(name, yaw)
                     x, y = com_x + turned_x + capture_x, com_y + turned_y + capture_y
-                    if footholds.enabled:
+                    if search_footholds:
                         leg_yaw = yaw + heading_error
                         touchdown_yaw = heading + yaw_rate * max(touchdown - time, 0.0)  # provisional.heading_at
-                        hips = self._hip_at(hip_x, hip_y, name, touchdown, touchdown_yaw, sag, levels=hip_levels)
+                        hips = hip_at(hip_x, hip_y, name, touchdown, touchdown_yaw, sag, levels=hip_levels)
                         if moved_hips:
                             hips = self._test_hips(hips, leg_yaw)
-                        x, y = footholds.select_at(
+                        x, y = select_at(
                             name,
                             touchdown,
                             x,
@@ -344,7 +347,7 @@ class GaitPlanner(TrajectoryPlanner):
                         )
                     ground = ground_at(x, y)
                     position = (x, y, ground + clearance)
-                    rotation = self._rotation(yaw)
+                    rotation = rotation_of(yaw)
                     if not placements:  # the foot's next placement
                         planned_heights.append(position[2])
                         grounds[name] = ground
