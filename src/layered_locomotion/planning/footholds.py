@@ -22,6 +22,7 @@ from one side of an edge to the other as the nominal point slides across it.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -51,6 +52,15 @@ _CHUNK = 8  # candidate footholds tested per vectorised call
 BOX_LOOP_POINTS = 100
 """From this many points :class:`GroundHeights` tests them box by box (quicker
 for many points), below it against every box at once (quicker for a few)."""
+
+
+@functools.lru_cache(maxsize=32)
+def _spaced(stop: float, count: int) -> np.ndarray:
+    """``np.linspace(0.0, stop, count)``, read only, kept: a swing's path
+    test asks for the same few at every call."""
+    values = np.linspace(0.0, stop, count)
+    values.setflags(write=False)
+    return values
 
 
 class GroundHeights:
@@ -85,20 +95,23 @@ class GroundHeights:
             return self.terrain(x, y)
         height = 0.0
         for cx, cy, hx, hy, top in self._level_boxes:
-            if abs(x - cx) <= hx and abs(y - cy) <= hy:
-                height = max(height, top)
+            if abs(x - cx) <= hx and abs(y - cy) <= hy and top > height:  # max(height, top)
+                height = top
         return height
 
     def uniform(self, lower: np.ndarray, upper: np.ndarray) -> bool:
         """The ground is one level on the rectangle [lower, upper] (x, y) [m]:
         no box's edge is in it or within ``EDGE_MARGIN`` of it (each box
         contains it or misses it). ``False`` when unknown (pitched boxes)."""
+        return self.uniform_on(float(lower[0]), float(lower[1]), float(upper[0]), float(upper[1]))
+
+    def uniform_on(self, x0: float, y0: float, x1: float, y1: float) -> bool:
+        """:meth:`uniform` on the rectangle [x0, x1] × [y0, y1] [m] given as floats."""
         if not self.terrain.boxes:
             return True
         if not self.level_only:
             return False
-        x0, y0 = float(lower[0]) - EDGE_MARGIN, float(lower[1]) - EDGE_MARGIN
-        x1, y1 = float(upper[0]) + EDGE_MARGIN, float(upper[1]) + EDGE_MARGIN
+        x0, y0, x1, y1 = x0 - EDGE_MARGIN, y0 - EDGE_MARGIN, x1 + EDGE_MARGIN, y1 + EDGE_MARGIN
         for bx0, by0, bx1, by1 in self._rectangles:
             misses = x1 < bx0 or x0 > bx1 or y1 < by0 or y0 > by1
             if not misses and not (bx0 < x0 and x1 < bx1 and by0 < y0 and y1 < by1):
@@ -260,7 +273,7 @@ class FootholdSelector:
         self.enabled = bool(terrain.boxes) and max_shift > 0
         self.reuse_tolerance = reuse_tolerance
         self._levels: dict[tuple[str, int], float] = {}
-        self._choices: dict[tuple[str, int], np.ndarray] = {}
+        self._choices: dict[tuple[str, int], tuple[float, float]] = {}
         self._decisions: dict[tuple[str, int], FootholdDecision] = {}
         self._earliest = math.inf  # the earliest touchdown key kept (or less): forget_before has nothing before it
         self.decisions_made = 0
@@ -327,7 +340,10 @@ class FootholdSelector:
         along = (calf**2 - thigh**2 + length**2) / (2 * length)
         off = np.sqrt(np.maximum(calf**2 - along**2, 0.0))
         ku, kw = along * eu - off * ew, along * ew + off * eu  # rotated +90°: behind the foot-hip line
-        knees = np.column_stack([feet[:, 0] + ku * forward[0], feet[:, 1] + ku * forward[1], feet[:, 2] + kw])
+        knees = np.empty((len(ku), 3))  # filled column by column: np.column_stack's values, without its wrapper
+        knees[:, 0] = feet[:, 0] + ku * forward[0]
+        knees[:, 1] = feet[:, 1] + ku * forward[1]
+        knees[:, 2] = feet[:, 2] + kw
         points = np.concatenate(
             [
                 feet[:, None] + _CALF_SAMPLES[None, :, None] * (knees - feet)[:, None],
@@ -395,7 +411,7 @@ class FootholdSelector:
                     return False
                 x0, x1 = min(x0, kx - w, hx - w, x - w), max(x1, kx + w, hx + w, x + w)
                 y0, y1 = min(y0, ky - w, hy - w, y - w), max(y1, ky + w, hy + w, y + w)
-        return self.heights.uniform(np.array([x0, y0]), np.array([x1, y1]))
+        return self.heights.uniform_on(x0, y0, x1, y1)
 
     def valid(self, foot: np.ndarray, hip: np.ndarray | None, heading: float) -> bool:
         """``foot`` (x, y, z of the contact point) is a good foothold for a leg whose hip is at ``hip`` (3,)."""
@@ -435,7 +451,9 @@ class FootholdSelector:
         ``foot_height`` above ``ground`` (n,), from ``hip`` (3,), or from each
         of (k, 3); with ``rows`` (indices into the n feet) those feet's only,
         the same as among all n."""
-        feet = np.column_stack([xy, ground + foot_height])
+        feet = np.empty((len(xy), 3))  # np.column_stack([xy, ground + foot_height]), without its wrapper
+        feet[:, :2] = xy
+        feet[:, 2] = ground + foot_height
         hips = np.asarray(hip, float)
         if hips.ndim == 1:
             return self._legs_clear(feet, ground, hips, heading, rows=rows)
@@ -526,7 +544,7 @@ class FootholdSelector:
                 self._choices.clear()
             if key not in self._levels:
                 self._levels[key] = self.heights.at(*choice)
-            self._choices[key] = np.array(choice)
+            self._choices[key] = choice
             self._earliest = min(self._earliest, key[1])
         return choice
 
@@ -590,10 +608,12 @@ class FootholdSelector:
 
         if self._valid_on_one_level(nominal, foot_height=foot_height, hip=hip, heading=heading, level=level):
             return FootholdDecision(**inputs, choice=nominal, fixed=None)  # what the search finds first
+        if self._nominal_valid(nominal, foot_height=foot_height, hip=hip, heading=heading, level=level):
+            return FootholdDecision(**inputs, choice=nominal, fixed=None)  # the search's first candidate
         along = np.array([math.cos(heading), math.sin(heading)])
         across = np.array([-along[1], along[0]])
         groups = (nominal[None], nominal + self._offsets * along, nominal + self._side_offsets * across)
-        starts = np.cumsum([0, *(len(group) for group in groups)]).tolist()
+        starts = [0, 1, 1 + len(groups[1]), 1 + len(groups[1]) + len(groups[2])]
         # The ground tests of every candidate of every group at once
         # (elementwise: the same results as group by group, chunk by chunk).
         candidates = np.concatenate(groups)
@@ -609,12 +629,32 @@ class FootholdSelector:
             if previous is not None:
                 # Nothing valid on the latched level: keep the last choice for
                 # this swing rather than switching level mid-swing.
-                return FootholdDecision(**inputs, choice=None, fixed=previous)
+                return FootholdDecision(**inputs, choice=None, fixed=np.array(previous))
             # No foothold the leg reaches cleanly: at least level ground.
             choice = search(None)
         if choice is None:
             choice = nominal
         return FootholdDecision(**inputs, choice=choice, fixed=None)
+
+    def _nominal_valid(
+        self, nominal: np.ndarray, *, foot_height: float, hip: np.ndarray | None, heading: float, level: float | None
+    ) -> bool:
+        """The search's first candidate, ``nominal`` (2,) alone in its group,
+        passes its tests (on ``level``, if given), tested as the search tests
+        it (its ground, level and leg tests are elementwise; its leg test's
+        chunk is itself): most searches end there, and then the other
+        candidates need no test."""
+        first = nominal[None]
+        ground = self.heights(first[:, 0], first[:, 1])
+        ok = self._level_around(first, ground)
+        if level is not None:
+            ok &= np.abs(ground - level) <= self.level_tolerance
+        if not ok[0]:
+            return False
+        if hip is None:
+            return True
+        rows = np.zeros(1, dtype=np.intp)
+        return bool(self._legs_clear_at(first, ground, foot_height=foot_height, hip=hip, heading=heading, rows=rows)[0])
 
     def path_height(
         self, start: np.ndarray, end: np.ndarray, heading: float, *, behind: float = 0.0, samples: int = 16
@@ -623,22 +663,27 @@ class FootholdSelector:
         between two points (x, y used) and on the same segment moved back along
         ``heading`` by up to ``behind`` [m] (where the shin of a leg with its
         knee backwards passes), widened by the leg's half width."""
-        back = -np.array([math.cos(heading), math.sin(heading)])
-        side = LEG_HALF_WIDTH * np.array([back[1], -back[0]])
+        back_x, back_y = -math.cos(heading), -math.sin(heading)
+        side_x, side_y = LEG_HALF_WIDTH * back_y, LEG_HALF_WIDTH * -back_x
         # Ground of one level under the whole grid (a rectangle holding it):
         # every sample has the height at the start.
         (start_x, start_y), (end_x, end_y) = np.asarray(start, float)[:2].tolist(), np.asarray(end, float)[:2].tolist()
-        shift_x, shift_y = (max(behind, 0.0) * back).tolist()
-        side_x, side_y = np.abs(side).tolist()
-        lower = np.array([min(start_x, end_x) + min(shift_x, 0.0) - side_x, min(start_y, end_y) + min(shift_y, 0.0) - side_y])
-        upper = np.array([max(start_x, end_x) + max(shift_x, 0.0) + side_x, max(start_y, end_y) + max(shift_y, 0.0) + side_y])
-        if self.heights.uniform(lower, upper):
+        reach = max(behind, 0.0)
+        shift_x, shift_y = reach * back_x, reach * back_y
+        width_x, width_y = abs(side_x), abs(side_y)
+        if self.heights.uniform_on(
+            min(start_x, end_x) + min(shift_x, 0.0) - width_x,
+            min(start_y, end_y) + min(shift_y, 0.0) - width_y,
+            max(start_x, end_x) + max(shift_x, 0.0) + width_x,
+            max(start_y, end_y) + max(shift_y, 0.0) + width_y,
+        ):
             level = self.heights.at(start_x, start_y)
             return level, level
-        s = np.linspace(0.0, 1.0, samples)
+        back, side = np.array([back_x, back_y]), np.array([side_x, side_y])
+        s = _spaced(1.0, samples)
         xs = start[0] + s * (end[0] - start[0])
         ys = start[1] + s * (end[1] - start[1])
-        shifts = np.linspace(0.0, behind, 5) if behind > 0 else np.zeros(1)
+        shifts = _spaced(behind, 5) if behind > 0 else np.zeros(1)
         offsets = np.array([[0.0, 0.0], side, -side])
         # (samples, shifts, offsets) grid of points
         gx = xs[:, None, None] + shifts[None, :, None] * back[0] + offsets[None, None, :, 0]

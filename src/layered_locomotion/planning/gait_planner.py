@@ -44,6 +44,20 @@ def mean(values: list[float]) -> float:
     return total / len(values)
 
 
+def planned_phase(start_time: float, end_time: float, position, rotation: np.ndarray) -> ContactPhase:
+    """``ContactPhase(start_time, end_time, position, rotation)`` of values
+    the planner made: a stance of its gait (``end_time > start_time`` [s]),
+    ``position`` (3,) [m] (copied, read only) and ``rotation`` a read-only
+    (3, 3) array the planner keeps unchanged (:meth:`GaitPlanner._rotation`),
+    shared rather than copied. The same fields without the message's checks
+    and copies, which were a sixth of a call (about ten phases a call)."""
+    frozen = np.array(position, dtype=float)
+    frozen.setflags(write=False)
+    phase = object.__new__(ContactPhase)
+    phase.__dict__.update(start_time=start_time, end_time=end_time, position=frozen, rotation=rotation)
+    return phase
+
+
 def planner_terrain(terrain) -> TerrainHeight:
     """Ground heights a planner can know (:func:`~layered_locomotion.terrain.planner_heights`)."""
     return planner_heights(terrain)
@@ -161,6 +175,7 @@ class GaitPlanner(TrajectoryPlanner):
         feet_height = float(np.mean([initial_state.contact_positions[n][2] for n in self.corners]))
         self._nominal_height = self.config.com_height if self.config.com_height is not None else com[2] - feet_height
         self._height = HeightProfile.constant(float(com[2]))
+        self._capture_gain = self.config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2])
         self._pitch = HeightProfile.constant(0.0)
         front = [n for n in self.corners if self._hips[n][0] > 0.0]
         rear = [n for n in self.corners if self._hips[n][0] <= 0.0]
@@ -183,7 +198,9 @@ class GaitPlanner(TrajectoryPlanner):
         )
         self._lift_off = {n: (0.0, np.array(initial_state.contact_positions[n], float)) for n in self.corners}
         self._swing_shapes: dict[str, SwingShape] = {}
+        self._step_shape = self.config.step_swing.model_dump()  # keyword arguments of a step-shaped swing
         self._hip_x = {n: float(self._hips[n][0]) for n in self.corners}
+        self._hip_height = rules.hip_height
         # Values that depend on a heading (and the hips, the command): kept
         # per exact heading, so a constant heading computes them once.
         self._per_heading: dict[tuple, object] = {}
@@ -253,8 +270,9 @@ class GaitPlanner(TrajectoryPlanner):
 
         provisional = reference(HeightProfile.constant(current_height))
         reference_x, reference_y = provisional.horizontal_velocity_xy(time)
-        measured_x, measured_y = state.com_velocity[:2].tolist()
-        gain = config.capture_gain * math.sqrt(self._nominal_height / -GRAVITY[2])
+        momentum_x, momentum_y = state.centroidal.linear_momentum[:2].tolist()
+        measured_x, measured_y = momentum_x / state.mass, momentum_y / state.mass  # state.com_velocity
+        gain = self._capture_gain
         capture_x, capture_y = gain * (measured_x - reference_x), gain * (measured_y - reference_y)
 
         # How far the body is below its reference now (a load the controllers
@@ -282,10 +300,14 @@ class GaitPlanner(TrajectoryPlanner):
             windows.append((name, gait.in_stance(name, time), intervals, len(future)))
             future_times.extend([0.5 * (touchdown + lift_off) for touchdown, lift_off in future])
             future_times.extend([touchdown for touchdown, _ in future])
-        horizontal = provisional.horizontal(future_times).tolist() if future_times else []
+        horizontal = provisional.horizontal_xy(future_times)
         used = 0
         standing_rotation = self._rotation(self.heading(time))
-        hip_levels: dict[float, tuple[float, float]] = {}  # touchdown -> height and pitch then (:meth:`_hip_at`)
+        hip_levels: dict[float, tuple[float, float]] = {}  # touchdown -> height and -sin(pitch) then (:meth:`_hip_at`)
+        moved_hips = rules.hip_drop != 0.0 or rules.hip_back != 0.0  # more hips to test than the expected one
+        # Bound once: looked up for every placement.
+        turned_hip, rotation_of, hip_at, select_at = self._turned_hip, self._rotation, self._hip_at, footholds.select_at
+        search_footholds = footholds.enabled
         for name, stance, intervals, count in windows:
             clearance = self._clearance[name]
             if stance:
@@ -298,19 +320,22 @@ class GaitPlanner(TrajectoryPlanner):
                     position = state.contact_positions[name]
                     rotation = standing_rotation
                     if not placements:
-                        planned_heights.append(float(position[2]))
-                        grounds[name] = ground_at(float(position[0]), float(position[1]))
+                        standing_x, standing_y, standing_z = np.asarray(position, float).tolist()
+                        planned_heights.append(standing_z)
+                        grounds[name] = ground_at(standing_x, standing_y)
                 else:
                     (com_x, com_y), (hip_x, hip_y) = horizontal[index], horizontal[index + count]
                     index += 1
-                    yaw = provisional.heading_at(0.5 * (touchdown + lift_off))
-                    turned_x, turned_y = self._turned_hip(name, yaw)
+                    yaw = heading + yaw_rate * max(0.5 * (touchdown + lift_off) - time, 0.0)  # provisional.heading_at
+                    turned_x, turned_y = turned_hip(name, yaw)
                     x, y = com_x + turned_x + capture_x, com_y + turned_y + capture_y
-                    if footholds.enabled:
+                    if search_footholds:
                         leg_yaw = yaw + heading_error
-                        hip = self._hip_at(provisional, hip_x, hip_y, name, touchdown, sag, levels=hip_levels)
-                        hips = self._test_hips(hip, leg_yaw)
-                        x, y = footholds.select_at(
+                        touchdown_yaw = heading + yaw_rate * max(touchdown - time, 0.0)  # provisional.heading_at
+                        hips = hip_at(hip_x, hip_y, name, touchdown, touchdown_yaw, sag, levels=hip_levels)
+                        if moved_hips:
+                            hips = self._test_hips(hips, leg_yaw)
+                        x, y = select_at(
                             name,
                             touchdown,
                             x,
@@ -322,11 +347,11 @@ class GaitPlanner(TrajectoryPlanner):
                         )
                     ground = ground_at(x, y)
                     position = (x, y, ground + clearance)
-                    rotation = self._rotation(yaw)
+                    rotation = rotation_of(yaw)
                     if not placements:  # the foot's next placement
                         planned_heights.append(position[2])
                         grounds[name] = ground
-                placements.append(ContactPhase(touchdown, lift_off, position, rotation))
+                placements.append(planned_phase(touchdown, lift_off, position, rotation))
             phases[name] = tuple(placements)
             if not stance and placements:
                 _, lift_position = self._lift_off[name]
@@ -364,11 +389,10 @@ class GaitPlanner(TrajectoryPlanner):
             elapsed = time - self._path_time
             path_x, path_y = path_x + velocity_x * elapsed, path_y + velocity_y * elapsed
         self._path_time = time
-        normal = self._normal(heading)
+        normal, (normal_x, normal_y) = self._normal(heading)
         leash = self.config.path_leash
         # numpy's dot (not two products and a sum): the same rounding as ever.
         lateral = min(max(float(np.array([path_x - com_x, path_y - com_y]) @ normal), -leash), leash)
-        normal_x, normal_y = normal.tolist()
         offset_x, offset_y = lateral * normal_x, lateral * normal_y
         self._path = (com_x + offset_x, com_y + offset_y)
         return np.array([offset_x, offset_y])
@@ -383,13 +407,15 @@ class GaitPlanner(TrajectoryPlanner):
             self._remember(key, velocity)
         return velocity
 
-    def _normal(self, heading: float) -> np.ndarray:
-        """The unit vector left of ``heading`` (x, y), kept per heading."""
+    def _normal(self, heading: float) -> tuple[np.ndarray, tuple[float, float]]:
+        """The unit vector left of ``heading`` (x, y), as an array and as two
+        floats, kept per heading."""
         key = ("normal", heading, math.copysign(1.0, heading))
         normal = self._per_heading.get(key)
         if normal is None:
-            normal = np.array([-math.sin(heading), math.cos(heading)])
-            normal.setflags(write=False)
+            vector = np.array([-math.sin(heading), math.cos(heading)])
+            vector.setflags(write=False)
+            normal = (vector, tuple(vector.tolist()))
             self._remember(key, normal)
         return normal
 
@@ -404,32 +430,35 @@ class GaitPlanner(TrajectoryPlanner):
 
     def _hip_at(
         self,
-        reference: VelocityCommandTrajectory,
         com_x: float,
         com_y: float,
         name: str,
         time: float,
+        yaw: float,
         sag: float = 0.0,
         *,
         levels: dict[float, tuple[float, float]] | None = None,
     ) -> tuple[float, float, float]:
         """Where ``name``'s hip will be at ``time`` [m]: above its nominal foot
-        position (the stance at reset) relative to the reference CoM
-        (``com_x``, ``com_y``) then, ``footholds.hip_height`` above the current
-        height profile at ``time`` (the body rises or comes down with the
-        steps) less ``sag`` (how far the measured CoM is below its reference
-        now). ``levels``: the profiles' height and pitch per time, filled and
-        reused within one planner call (feet touching down together)."""
-        turned_x, turned_y = self._turned_hip(name, reference.heading_at(time))
+        position (the stance at reset) turned by ``yaw`` (the reference
+        heading then [rad]) relative to the reference CoM (``com_x``,
+        ``com_y``) then, ``footholds.hip_height`` above the current height
+        profile at ``time`` (the body rises or comes down with the steps) less
+        ``sag`` (how far the measured CoM is below its reference now).
+        ``levels``: the profiles' height and pitch per time, filled and reused
+        within one planner call (feet touching down together), as
+        (height, −sin pitch)."""
+        turned_x, turned_y = self._turned_hip(name, yaw)
         kept = None if levels is None else levels.get(time)
         if kept is None:
-            # The previous call's profiles, not replaced yet.
-            kept = self._height.state(time)[0], self._pitch.state(time)[0]
+            # The previous call's profiles, not replaced yet: the height and
+            # the pitch's negated sine.
+            kept = self._height.state(time)[0], -math.sin(self._pitch.state(time)[0])
             if levels is not None:
                 levels[time] = kept
-        height, pitch = kept
-        tilt = -math.sin(pitch) * self._hip_x[name]  # nose down: front hips lower
-        return com_x + turned_x, com_y + turned_y, height - sag + tilt + self.config.footholds.hip_height
+        height, tilt_per_x = kept
+        tilt = tilt_per_x * self._hip_x[name]  # nose down: front hips lower
+        return com_x + turned_x, com_y + turned_y, height - sag + tilt + self._hip_height
 
     def _test_hips(self, hip: tuple[float, float, float], heading: float) -> tuple[float, ...]:
         """The hip positions the foothold's leg test is made from [m], flat:
@@ -500,7 +529,7 @@ class GaitPlanner(TrajectoryPlanner):
             obstacle_height=highest + self._clearance[name],
             lift_velocity=config.swing_lift_velocity,
             touchdown_velocity=config.swing_touchdown_velocity,
-            **(config.step_swing.model_dump() if crosses_step else {}),
+            **(self._step_shape if crosses_step else {}),
         )
 
     def _clear_swing(self, name: str, swing: SwingTrajectory) -> SwingTrajectory:
@@ -573,9 +602,7 @@ class GaitPlanner(TrajectoryPlanner):
         ):
             return False
         (start_x, start_y), (end_x, end_y) = swing.start[:2].tolist(), swing.end[:2].tolist()
-        lower = np.array([min(start_x, end_x), min(start_y, end_y)])
-        upper = np.array([max(start_x, end_x), max(start_y, end_y)])
-        return self.footholds.heights.uniform(lower, upper)
+        return self.footholds.heights.uniform_on(min(start_x, end_x), min(start_y, end_y), max(start_x, end_x), max(start_y, end_y))
 
     def _swing_variants(self, swing: SwingTrajectory):
         """(shape or ``None`` for ``swing``'s own, extra apex [m]) to try in
@@ -584,9 +611,8 @@ class GaitPlanner(TrajectoryPlanner):
         if abs(float(swing.end[2] - swing.start[2])) > STEP_HEIGHT:
             yield self._level_change_shape(swing), 0.0
         yield None, 0.0
-        step = self.config.step_swing.model_dump()
         for raise_by in SWING_RAISES:
-            yield step, raise_by
+            yield self._step_shape, raise_by
 
     def _level_change_shape(self, swing: SwingTrajectory) -> dict[str, float]:
         """The step shape with its rise and fall times in proportion to the

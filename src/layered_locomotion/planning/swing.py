@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+import struct
+
 import numpy as np
 
 from layered_locomotion.messages import FootTrajectory, SwingSample
@@ -19,14 +22,37 @@ def quintic_blend(s: float) -> tuple[float, float, float]:
     return value, first, second
 
 
+HERMITES_KEPT = 256
+"""Coefficient sets :func:`_hermite` keeps before it empties its store."""
+
+_hermites: dict[bytes, np.ndarray] = {}
+
+
 def _hermite(duration: float, p0: float, v0: float, p1: float, v1: float) -> np.ndarray:
     """Coefficients ``c`` of ``p(τ) = Σ c_i τ^i`` on [0, duration] with the given
-    end positions and velocities and zero end accelerations."""
+    end positions and velocities and zero end accelerations (read only).
+
+    Kept per exact inputs (their bits, so ``-0.0`` is not ``0.0``): a planner
+    rebuilds the swing of a foot at every call with the same vertical ends,
+    times and top, and the solve gives the same numbers again."""
+    key = struct.pack("5d", duration, p0, v0, p1, v1)
+    coefficients = _hermites.get(key)
+    if coefficients is None:
+        if len(_hermites) >= HERMITES_KEPT:
+            _hermites.clear()
+        coefficients = _hermites[key] = _solve_hermite(duration, p0, v0, p1, v1)
+    return coefficients
+
+
+def _solve_hermite(duration: float, p0: float, v0: float, p1: float, v1: float) -> np.ndarray:
+    """:func:`_hermite`'s coefficients, solved."""
     T = duration
     matrix = np.array([[T**3, T**4, T**5], [3 * T**2, 4 * T**3, 5 * T**4], [6 * T, 12 * T**2, 20 * T**3]])
     rhs = np.array([p1 - p0 - v0 * T, v1 - v0, 0.0])
     c3, c4, c5 = np.linalg.solve(matrix, rhs)
-    return np.array([p0, v0, 0.0, c3, c4, c5])
+    coefficients = np.array([p0, v0, 0.0, c3, c4, c5])
+    coefficients.setflags(write=False)
+    return coefficients
 
 
 def _evaluate(c: np.ndarray, tau: float) -> tuple[float, float, float]:
@@ -34,6 +60,11 @@ def _evaluate(c: np.ndarray, tau: float) -> tuple[float, float, float]:
     velocity = c[1] + tau * (2 * c[2] + tau * (3 * c[3] + tau * (4 * c[4] + tau * 5 * c[5])))
     acceleration = 2 * c[2] + tau * (6 * c[3] + tau * (12 * c[4] + tau * 20 * c[5]))
     return position, velocity, acceleration
+
+
+def _evaluate_position(c: list[float], tau: float) -> float:
+    """:func:`_evaluate`'s position on Python floats."""
+    return c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))))
 
 
 class SwingTrajectory(FootTrajectory):
@@ -123,6 +154,29 @@ class SwingTrajectory(FootTrajectory):
         return SwingSample(position, velocity, acceleration)
 
 
+    def positions_at(self, times: list[float]) -> list[tuple[float, float, float]]:
+        """:meth:`sample`'s positions [m] at ``times`` [s] (x, y, z each), on
+        Python floats: the same operations, without the velocities and
+        accelerations (quicker for the many points of a path)."""
+        duration = self.end_time - self.start_time
+        (start_x, start_y, _), (end_x, end_y, _) = self.start.tolist(), self.end.tolist()
+        delta_x, delta_y = end_x - start_x, end_y - start_y
+        rise, fall, top = self._rise.tolist(), self._fall.tolist(), float(self.top)
+        level_end = duration - self._fall_time
+        positions = []
+        for time in times:
+            value = quintic_blend((time - self.start_time - self._move_start) / self._move_time)[0]
+            tau = min(max(time - self.start_time, 0.0), duration)
+            if tau < self._rise_time:
+                z = _evaluate_position(rise, tau)
+            elif tau < level_end:
+                z = top
+            else:
+                z = _evaluate_position(fall, tau - level_end)
+            positions.append((start_x + value * delta_x, start_y + value * delta_y, z))
+        return positions
+
+
 class ShiftedSwing(FootTrajectory):
     """A swing whose touchdown moved by ``offset`` [m] after it started (a
     step adjustment): ``base`` plus ``offset`` blended in over the whole swing
@@ -157,8 +211,20 @@ class ShiftedSwing(FootTrajectory):
 def swing_path(swing: SwingTrajectory, *, samples: int = 24) -> tuple[np.ndarray, np.ndarray]:
     """Times (n,) [s] and foot positions (n, 3) [m] along a swing, lift-off
     and touchdown excluded (the foot is on the ground there)."""
-    times = np.linspace(swing.start_time, swing.end_time, samples + 2)[1:-1]
+    times = _inner_times(swing.start_time, swing.end_time, samples)
+    if type(swing) is SwingTrajectory:
+        return times, np.array(swing.positions_at(times.tolist()))
     return times, np.array([swing.sample(float(t)).position for t in times])
+
+
+@functools.lru_cache(maxsize=64)
+def _inner_times(start_time: float, end_time: float, samples: int) -> np.ndarray:
+    """``samples`` times [s] evenly inside (start_time, end_time), read only;
+    kept: the variants of one swing, and that swing at later planner calls,
+    are sampled at the same times."""
+    times = np.linspace(start_time, end_time, samples + 2)[1:-1]
+    times.setflags(write=False)
+    return times
 
 
 def swing_clearance(swing: SwingTrajectory, ground, *, samples: int = 24) -> float:

@@ -9,6 +9,33 @@ import numpy as np
 
 from layered_locomotion.messages import CentroidalReference, ComTrajectory
 
+KEPT_VALUES = 256
+"""Values :func:`numpy_cos_sin` and :func:`numpy_exp` keep before they empty their store."""
+
+_kept: dict[tuple, tuple[float, ...]] = {}
+
+
+def _kept_value(kind: str, value: float, compute) -> tuple[float, ...]:
+    # Keyed by the exact value and its sign (-0.0 is not 0.0 to sin).
+    key = (kind, value, math.copysign(1.0, value))
+    kept = _kept.get(key)
+    if kept is None:
+        if len(_kept) >= KEPT_VALUES:
+            _kept.clear()
+        kept = _kept[key] = compute(value)
+    return kept
+
+
+def numpy_cos_sin(angle: float) -> tuple[float, float]:
+    """``float(np.cos(angle)), float(np.sin(angle))`` [rad], kept per exact
+    angle: a planner asks for those of the same heading at every call."""
+    return _kept_value("cos_sin", angle, lambda a: (float(np.cos(a)), float(np.sin(a))))
+
+
+def numpy_exp(value: float) -> float:
+    """``float(np.exp(value))``, kept per exact value like :func:`numpy_cos_sin`."""
+    return _kept_value("exp", value, lambda v: (float(np.exp(v)),))[0]
+
 
 class HeightProfile(ComTrajectory):
     """A CoM height (or any scalar, e.g. the base pitch) moving to ``target``
@@ -139,6 +166,44 @@ class VelocityCommandTrajectory(ComTrajectory):
             xy += (1.0 - np.exp(-self.path_rate * tau))[:, None] * self.path_offset
         return xy
 
+    def horizontal_xy(self, times: Sequence[float]) -> list[tuple[float, float]]:
+        """:meth:`horizontal` as pairs of floats (x, y) [m]: the same
+        operations, the sines, cosines and exponentials still numpy's on the
+        whole array of times (the values :meth:`horizontal` rounds to), the
+        rest on Python floats (quicker for the few times a planner asks for)."""
+        if not len(times):
+            return []
+        psi0, omega = self.heading, self.yaw_rate
+        tau = np.maximum(np.asarray(times, dtype=float) - self.start_time, 0.0)
+        origin_x, origin_y = self.origin[:2].tolist()
+        vx, vy = float(self.vx), float(self.vy)
+        path = self.path_offset is not None and self.path_rate > 0
+        offset_x, offset_y = self.path_offset.tolist() if path else (0.0, 0.0)
+        decays = np.exp(-self.path_rate * tau).tolist() if path else None
+        if abs(omega) > 1e-9:
+            psi = psi0 + omega * tau
+            sin_integrals = ((np.sin(psi) - np.sin(psi0)) / omega).tolist()
+            cos_integrals = ((np.cos(psi0) - np.cos(psi)) / omega).tolist()
+            points = [
+                (origin_x + vx * si - vy * ci, origin_y + vx * ci + vy * si)
+                for si, ci in zip(sin_integrals, cos_integrals)
+            ]
+            if not path:
+                return points
+            return [(x + (1.0 - d) * offset_x, y + (1.0 - d) * offset_y) for (x, y), d in zip(points, decays)]
+        # Straight: the integrals are tau cos ψ0 and tau sin ψ0.
+        cos0, sin0 = numpy_cos_sin(psi0)
+        taus = tau.tolist()
+        if not path:
+            return [(origin_x + vx * (t * cos0) - vy * (t * sin0), origin_y + vx * (t * sin0) + vy * (t * cos0)) for t in taus]
+        return [
+            (
+                origin_x + vx * (t * cos0) - vy * (t * sin0) + (1.0 - d) * offset_x,
+                origin_y + vx * (t * sin0) + vy * (t * cos0) + (1.0 - d) * offset_y,
+            )
+            for t, d in zip(taus, decays)
+        ]
+
     def horizontal_velocity(self, time: float) -> np.ndarray:
         """CoM velocity x, y [m/s] at ``time``, (2,): :meth:`sample`'s,
         without the rest of a reference (:meth:`horizontal_velocity_xy`)."""
@@ -151,11 +216,11 @@ class VelocityCommandTrajectory(ComTrajectory):
         tau = max(time - self.start_time, 0.0)
         moving = 1.0 if time >= self.start_time else 0.0
         psi = self.heading + self.yaw_rate * tau
-        cos, sin = float(np.cos(psi)), float(np.sin(psi))
+        cos, sin = numpy_cos_sin(psi)
         velocity_x = moving * (self.vx * cos - self.vy * sin)
         velocity_y = moving * (self.vx * sin + self.vy * cos)
         if self.path_offset is not None and self.path_rate > 0:
-            rate = self.path_rate * float(np.exp(-self.path_rate * tau))
+            rate = self.path_rate * numpy_exp(-self.path_rate * tau)
             offset_x, offset_y = self.path_offset.tolist()
             velocity_x, velocity_y = velocity_x + rate * offset_x, velocity_y + rate * offset_y
         return velocity_x, velocity_y
