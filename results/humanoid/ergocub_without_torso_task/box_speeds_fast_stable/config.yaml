@@ -6,7 +6,7 @@ schedule:
   base_rate_hz: 1000.0
   rates:
     planner: 50.0
-    mpc: 50.0
+    mpc: 20.0
     wbc: 200.0
     sim: 1000.0
   periods: {}
@@ -74,14 +74,14 @@ mpc:
     - 10.0
     - 10.0
     - 10.0
-  solver: sqp_rti
+  solver: sqp
   solver_options: {}
   sqp:
     max_iterations: 20
-    tolerance: 1.0e-06
-    hessian: gauss_newton
+    tolerance: 0.001
+    hessian: exact
     regularization: 1.0e-06
-    qp_solver: piqp
+    qp_solver: active_set
     qp_options: {}
     require_convergence: false
     jit: false
@@ -90,7 +90,7 @@ mpc:
     restore_feasibility: true
     stationarity_tolerance: 1.0e-06
   warm_start: true
-  formulation: knots
+  formulation: condensed
   max_placements: 2
   model: centroidal
   feasibility_tolerance: 1.0e-06
@@ -106,7 +106,7 @@ mpc:
   angular_momentum_constraint: norm_bound
   angular_momentum_bound: 0.3
   base_motion_bound: 5.477225575051661
-  soft_constraints: true
+  soft_constraints: false
   slack_weight: 1000.0
   adaptation_gain: 1.0
   predict_with_estimate: false
