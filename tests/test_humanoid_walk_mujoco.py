@@ -6,9 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from layered_locomotion.config.stack import load_config
-from layered_locomotion.scheduler.loop import build_stack
 from layered_locomotion.testing.models import robot_available
+from layered_locomotion.testing.stacks import run_short_walk
 
 pytestmark = [
     pytest.mark.usefixtures("repo_cwd"),
@@ -17,12 +16,7 @@ pytestmark = [
 
 
 def test_three_second_g1_walk_stays_up_and_completes_its_steps():
-    config = load_config(
-        "configs/g1_walk.yaml",
-        overrides=["schedule.duration_s=3.0", "planner.start_time=0.5", "planner.shift_s=0.4", "planner.steps=3"],
-    )
-    stack = build_stack(config)
-    result = stack.run()
+    stack, result = run_short_walk("configs/g1_walk.yaml")
     assert result.success and not result.fell, result.error
     assert result.fallbacks["wbc"] == 0
     log, steps = result.log, stack.planner.pattern.steps
@@ -39,5 +33,5 @@ def test_three_second_g1_walk_stays_up_and_completes_its_steps():
     assert 0.0 < walking["angular_momentum_per_mass_max"] < 0.3
     assert 0.0 < walking["com_error_max_m"] < 0.05
     # the CoM went forward with the feet, and stayed at its height
-    assert log["com"][-1, 0] - log["com"][0, 0] > 0.5 * config.planner.step_length * 2
+    assert log["com"][-1, 0] - log["com"][0, 0] > 0.5 * stack.config.planner.step_length * 2
     assert np.max(np.abs(log["com"][:, 2] - log["com"][0, 2])) < 0.03

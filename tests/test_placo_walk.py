@@ -15,12 +15,11 @@ from scipy.spatial import ConvexHull
 from layered_locomotion.config.layer import BuildContext
 from layered_locomotion.config.robot import FloatingMassRobot
 from layered_locomotion.config.scenario import ScenarioConfig
-from layered_locomotion.config.stack import load_config
 from layered_locomotion.messages import CentroidalState, RobotState
 from layered_locomotion.planning.placo_walk_config import PlacoWalkPlannerConfig
 from layered_locomotion.planning.walk_planner_config import WalkPlannerConfig
-from layered_locomotion.scheduler.loop import build_stack
 from layered_locomotion.testing.models import robot_available
+from layered_locomotion.testing.stacks import run_short_walk
 
 FEET = {"left_foot": np.array([0.0, 0.12, 0.0]), "right_foot": np.array([0.0, -0.12, 0.0])}
 SOLE = np.array([[0.1, 0.05, 0.0], [0.1, -0.05, 0.0], [-0.1, -0.05, 0.0], [-0.1, 0.05, 0.0]])  # FloatingMassRobot's
@@ -148,12 +147,7 @@ def test_placo_plan_failure_is_a_solver_error():
 @pytest.mark.usefixtures("repo_cwd")
 @pytest.mark.skipif(not robot_available("g1"), reason="g1 model absent")
 def test_three_second_g1_walk_on_placos_com_stays_up_and_completes_its_steps():
-    config = load_config(
-        "configs/g1_walk_placo.yaml",
-        overrides=["schedule.duration_s=3.0", "planner.start_time=0.5", "planner.shift_s=0.4", "planner.steps=3"],
-    )
-    stack = build_stack(config)
-    result = stack.run()
+    stack, result = run_short_walk("configs/g1_walk_placo.yaml")
     assert result.success and not result.fell, result.error
     assert result.fallbacks["wbc"] == 0
     walking = result.summary()["walking"]
@@ -162,7 +156,7 @@ def test_three_second_g1_walk_on_placos_com_stays_up_and_completes_its_steps():
     assert 0.0 < walking["angular_momentum_per_mass_max"] < 0.3
     assert 0.0 < walking["com_error_max_m"] < 0.05
     log = result.log
-    assert log["com"][-1, 0] - log["com"][0, 0] > 0.5 * config.planner.step_length * 2
+    assert log["com"][-1, 0] - log["com"][0, 0] > 0.5 * stack.config.planner.step_length * 2
     # the reference the stack followed is placo's plan
     rows = slice(100, None)
     np.testing.assert_allclose(log["com_reference"][rows],

@@ -8,6 +8,7 @@ import struct
 import numpy as np
 
 from layered_locomotion.messages import FootTrajectory, SwingSample
+from layered_locomotion.planning.exact_memo import ExactMemo
 
 __all__ = ["ShiftedSwing", "SwingSample", "SwingTrajectory", "quintic_blend"]
 
@@ -25,7 +26,7 @@ def quintic_blend(s: float) -> tuple[float, float, float]:
 HERMITES_KEPT = 256
 """Coefficient sets :func:`_hermite` keeps before it empties its store."""
 
-_hermites: dict[bytes, np.ndarray] = {}
+_hermites: ExactMemo[np.ndarray] = ExactMemo(HERMITES_KEPT)
 
 
 def _hermite(duration: float, p0: float, v0: float, p1: float, v1: float) -> np.ndarray:
@@ -36,12 +37,7 @@ def _hermite(duration: float, p0: float, v0: float, p1: float, v1: float) -> np.
     rebuilds the swing of a foot at every call with the same vertical ends,
     times and top, and the solve gives the same numbers again."""
     key = struct.pack("5d", duration, p0, v0, p1, v1)
-    coefficients = _hermites.get(key)
-    if coefficients is None:
-        if len(_hermites) >= HERMITES_KEPT:
-            _hermites.clear()
-        coefficients = _hermites[key] = _solve_hermite(duration, p0, v0, p1, v1)
-    return coefficients
+    return _hermites.get(key, lambda: _solve_hermite(duration, p0, v0, p1, v1))
 
 
 def _solve_hermite(duration: float, p0: float, v0: float, p1: float, v1: float) -> np.ndarray:

@@ -8,22 +8,17 @@ from typing import Sequence
 import numpy as np
 
 from layered_locomotion.messages import CentroidalReference, ComTrajectory
+from layered_locomotion.planning.exact_memo import ExactMemo
 
 KEPT_VALUES = 256
 """Values :func:`numpy_cos_sin` and :func:`numpy_exp` keep before they empty their store."""
 
-_kept: dict[tuple, tuple[float, ...]] = {}
+_kept: ExactMemo[tuple[float, ...]] = ExactMemo(KEPT_VALUES)
 
 
 def _kept_value(kind: str, value: float, compute) -> tuple[float, ...]:
     # Keyed by the exact value and its sign (-0.0 is not 0.0 to sin).
-    key = (kind, value, math.copysign(1.0, value))
-    kept = _kept.get(key)
-    if kept is None:
-        if len(_kept) >= KEPT_VALUES:
-            _kept.clear()
-        kept = _kept[key] = compute(value)
-    return kept
+    return _kept.get((kind, value, math.copysign(1.0, value)), lambda: compute(value))
 
 
 def numpy_cos_sin(angle: float) -> tuple[float, float]:

@@ -1,5 +1,6 @@
 """Small stacks for tests: a full-robot standing stack as a dict, building
-one of its layers alone, and a moving standing robot for the whole-body QP."""
+one of its layers alone, a moving standing robot for the whole-body QP, and
+a walking config shortened to three steps."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from layered_locomotion.config.stack import config_from_dict
+from layered_locomotion.config.stack import config_from_dict, load_config
+from layered_locomotion.scheduler.loop import Stack, build_stack
 from layered_locomotion.scheduler.loop import build_layer as _build_layer
 
 
@@ -64,3 +66,15 @@ def moving_stand(robot: str = "aliengo", **wbc_options: Any) -> MovingStand:
     plan = planner.step(state, tick=0, time=0.0)
     corners = sum(len(c) for c in wbc.robot.corners().values())
     return MovingStand(wbc, state, plan, np.array([0.0, 0.0, 9.81 * wbc.mass / corners]))
+
+
+SHORT_WALK = ("schedule.duration_s=3.0", "planner.start_time=0.5", "planner.shift_s=0.4", "planner.steps=3")
+"""Overrides that make a walking config (``walk`` or ``placo_walk`` planner)
+three steps in 3 s."""
+
+
+def run_short_walk(config_path: str) -> tuple[Stack, Any]:
+    """Build the walking config at ``config_path`` with :data:`SHORT_WALK` and
+    run it; returns the stack and its ``RunResult``."""
+    stack = build_stack(load_config(config_path, overrides=list(SHORT_WALK)))
+    return stack, stack.run()
